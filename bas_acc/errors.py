@@ -1,0 +1,53 @@
+"""Exceptions raised by bas_acc.
+
+Every error subclasses :class:`BasAccError` and, where it fits, a built-in, so
+callers may catch either. Messages name the field, the value and what was
+expected: ``"tau_d must be > 0, got tau_d=-1.0"``.
+"""
+
+__all__ = [
+    "BasAccError",
+    "ConfigError",
+    "LogError",
+    "WorldError",
+    "WorldFatalError",
+    "UnsafeInitialStateError",
+]
+
+
+class BasAccError(Exception):
+    """Base class of every error raised by bas_acc."""
+
+
+class ConfigError(BasAccError, ValueError):
+    """A configuration value is missing, of the wrong type or out of range."""
+
+
+class UnsafeInitialStateError(ConfigError):
+    """The initial state is outside the safe set (h(x0) <= 0)."""
+
+
+class LogError(BasAccError, ValueError):
+    """An MCAP log is missing, unreadable, or lacks what the caller needs."""
+
+
+class WorldError(BasAccError, RuntimeError):
+    """A recoverable simulator problem: the run ends, the process can go on."""
+
+
+class WorldFatalError(WorldError):
+    """The simulator itself failed or cannot be started again in this process."""
+
+
+def check_positive(name: str, value: float) -> float:
+    """Return ``value`` if it is a finite number > 0, else raise :class:`ConfigError`."""
+    if not isinstance(value, (int, float)) or not value > 0 or value != value or value == float("inf"):
+        raise ConfigError(f"{name} must be > 0, got {name}={value!r}")
+    return float(value)
+
+
+def check_nonnegative(name: str, value: float) -> float:
+    """Return ``value`` if it is a finite number >= 0, else raise :class:`ConfigError`."""
+    if not isinstance(value, (int, float)) or not value >= 0 or value == float("inf"):
+        raise ConfigError(f"{name} must be >= 0, got {name}={value!r}")
+    return float(value)

@@ -1,0 +1,100 @@
+"""Longitudinal model of the follower vehicle (Ames et al. 2016, used by the paper).
+
+The follower obeys ``M·v̇ = F − f0 − f1·v − f2·v²`` with the wheel force ``F``
+itself a state, driven by the control ``u = Ḟ``. Every world integrates the
+follower with :func:`step_follower`, so the analytic and SUMO worlds share one
+model and differ only in how the lead moves and how the gap is measured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from bas_acc.errors import check_nonnegative, check_positive
+
+__all__ = [
+    "VehicleParams",
+    "FollowerState",
+    "resistance",
+    "acceleration",
+    "force_for_acceleration",
+    "step_follower",
+    "PAPER_VEHICLE",
+]
+
+G = 9.81  # [m/s²]
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Follower mass and road-load coefficients.
+
+    Defaults are the paper's (adopted from Ames et al. 2016).
+    """
+
+    M: float = 1650.0  # [kg]
+    f0: float = 0.1  # [N]
+    f1: float = 5.0  # [N·s/m]
+    f2: float = 0.25  # [N·s²/m²]
+    g: float = G  # [m/s²]
+
+    def __post_init__(self) -> None:
+        check_positive("M", self.M)
+        check_nonnegative("f0", self.f0)
+        check_nonnegative("f1", self.f1)
+        check_nonnegative("f2", self.f2)
+        check_positive("g", self.g)
+
+
+PAPER_VEHICLE = VehicleParams()
+
+
+@dataclass(frozen=True)
+class FollowerState:
+    """Position along the road [m], speed [m/s] and wheel force [N] of the follower."""
+
+    x: float
+    v: float
+    F: float
+
+
+def resistance(v: float, params: VehicleParams = PAPER_VEHICLE) -> float:
+    """Road load ``f0 + f1·v + f2·v²`` [N] at speed ``v`` [m/s]."""
+    return params.f0 + params.f1 * v + params.f2 * v * v
+
+
+def acceleration(v: float, F: float, params: VehicleParams = PAPER_VEHICLE) -> float:
+    """Follower acceleration [m/s²] for wheel force ``F`` [N] at speed ``v`` [m/s]."""
+    return (F - resistance(v, params)) / params.M
+
+
+def force_for_acceleration(v: float, a: float, params: VehicleParams = PAPER_VEHICLE) -> float:
+    """Wheel force [N] that gives acceleration ``a`` [m/s²] at speed ``v`` [m/s]."""
+    return params.M * a + resistance(v, params)
+
+
+def step_follower(
+    state: FollowerState, u: float, dt: float, params: VehicleParams = PAPER_VEHICLE
+) -> FollowerState:
+    """Integrate the follower over ``dt`` [s] with constant force rate ``u`` [N/s] (RK4).
+
+    The speed is not allowed to become negative: a vehicle that would roll
+    backwards stops, and its force is kept (as a brake holding it).
+    """
+    M, f0, f1, f2 = params.M, params.f0, params.f1, params.f2
+
+    def deriv(v: float, F: float) -> tuple[float, float]:
+        return v, (F - f0 - f1 * v - f2 * v * v) / M
+
+    x0, v0, F0 = state.x, state.v, state.F
+    h2 = 0.5 * dt
+    k1x, k1v = deriv(v0, F0)
+    k2x, k2v = deriv(v0 + h2 * k1v, F0 + h2 * u)
+    k3x, k3v = deriv(v0 + h2 * k2v, F0 + h2 * u)
+    k4x, k4v = deriv(v0 + dt * k3v, F0 + dt * u)
+    x1 = x0 + dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
+    v1 = v0 + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    F1 = F0 + dt * u
+    if v1 < 0.0:
+        v1 = 0.0
+    return FollowerState(x=x1, v=v1, F=F1)
