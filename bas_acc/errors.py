@@ -41,7 +41,12 @@ class WorldFatalError(WorldError):
 
 def check_positive(name: str, value: float) -> float:
     """Return ``value`` if it is a finite number > 0, else raise :class:`ConfigError`."""
-    if not isinstance(value, (int, float)) or not value > 0 or value != value or value == float("inf"):
+    if (
+        not isinstance(value, (int, float))
+        or not value > 0
+        or value != value
+        or value == float("inf")
+    ):
         raise ConfigError(f"{name} must be > 0, got {name}={value!r}")
     return float(value)
 

@@ -1,0 +1,123 @@
+"""The summary of one log: headway, safety function, violations, comfort.
+
+Everything is recomputed from the logged messages (h from D and v), never
+read from a stored summary, so a log from another machine or a killed run is
+judged the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["summarize", "violation_intervals"]
+
+G = 9.81  # [m/s²]
+
+
+def _fin(x: float | None) -> float | None:
+    """A float, or ``None`` when not finite (strict JSON)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def violation_intervals(
+    t: NDArray[np.float64], h: NDArray[np.float64]
+) -> list[tuple[float, float]]:
+    """Intervals ``(start, end)`` [s] of consecutive samples with ``h ≤ 0``.
+
+    A sample with h ≤ 0 counts for its own sample period, so a single bad
+    sample has a duration of one step; ``end`` is the time of the first safe
+    sample after it (or the last time plus one step).
+    """
+    if t.size == 0:
+        return []
+    bad = ~(h > 0)  # nan (no lead) is not a violation
+    bad &= np.isfinite(h)
+    if not bad.any():
+        return []
+    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    edges = np.diff(np.concatenate(([0], bad.astype(np.int8), [0])))
+    starts = np.flatnonzero(edges == 1)
+    ends = np.flatnonzero(edges == -1)
+    out = []
+    for s, e in zip(starts, ends, strict=True):
+        t_end = float(t[e]) if e < t.size else float(t[-1]) + step
+        out.append((float(t[s]), t_end))
+    return out
+
+
+def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:
+    """The summary of ``log`` (a :class:`bas_acc.log.Log`) as a JSON-able dict.
+
+    ``tau_d`` defaults to the run's configured time headway, else 1.8 s.
+    """
+    config = log.run_config or {}
+    if tau_d is None:
+        tau_d = float(config.get("tau_d", 1.8))
+    topics = log.topics
+    gap = topics.get("/acc/gap", {})
+    ego = topics.get("/ego/state", {})
+    bas = topics.get("/acc/bas", {})
+    out: dict[str, Any] = {
+        "duration_s": _fin(log.duration_s),
+        "topics": dict(log.counts),
+        "tau_d_s": tau_d,
+    }
+    min_h = min_th = None
+    violations: dict[str, Any] = {"count": 0, "first_t_s": None, "total_s": 0.0}
+    if gap and len(gap.get("t", ())):
+        tg = gap["t"]
+        D = gap["D"]
+        # h recomputed from the gap and the follower speed at the same time
+        v_at = np.interp(tg, ego["t"], ego["v"]) if ego else np.full_like(D, np.nan)
+        h = D - tau_d * v_at
+        with np.errstate(divide="ignore", invalid="ignore"):
+            th = np.where(v_at > 1e-9, D / v_at, np.inf)
+        if np.isfinite(h).any():
+            min_h = _fin(np.nanmin(h))
+        if np.isfinite(th).any():
+            min_th = _fin(np.nanmin(th[np.isfinite(th)]))
+        iv = violation_intervals(tg, h)
+        violations = {
+            "count": len(iv),
+            "first_t_s": iv[0][0] if iv else None,
+            "total_s": round(sum(e - s for s, e in iv), 9),
+        }
+    out["min_h_m"] = min_h
+    out["min_time_headway_s"] = min_th
+    out["violations"] = violations
+    out["collisions"] = sum(1 for e in log.events if e.get("kind") == "collision")
+    z = bas.get("z") if bas else None
+    out["max_abs_z"] = (
+        _fin(np.nanmax(np.abs(z))) if z is not None and np.isfinite(z).any() else None
+    )
+    if ego and len(ego.get("t", ())):
+        t, v, a = ego["t"], ego["v"], ego["a"]
+        out["max_abs_accel_g"] = _fin(np.nanmax(np.abs(a)) / G) if np.isfinite(a).any() else None
+        out["final_speed_mps"] = _fin(v[-1])
+        v_d = config.get("v_desired")
+        reach = None
+        if v_d is not None:
+            idx = np.flatnonzero(np.abs(v - float(v_d)) <= 0.1)
+            reach = float(t[idx[0]]) if idx.size else None
+        out["time_to_v_desired_s"] = reach
+        if t.size > 2:
+            jerk = np.diff(a) / np.diff(t)
+            out["rms_jerk_mps3"] = _fin(np.sqrt(np.nanmean(jerk**2)))
+        else:
+            out["rms_jerk_mps3"] = None
+    else:
+        out.update(
+            max_abs_accel_g=None, final_speed_mps=None, time_to_v_desired_s=None, rms_jerk_mps3=None
+        )
+    ends = [e for e in log.events if e.get("kind") == "end"]
+    out["end_reason"] = ends[-1]["detail"].get("reason") if ends else None
+    out["truncated"] = bool(log.truncated)
+    out["config"] = config
+    return out

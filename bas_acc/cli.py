@@ -1,0 +1,274 @@
+"""The ``bas-acc`` command line.
+
+Bad input prints one line on stderr and exits 2; ``--json`` prints exactly one
+JSON object on stdout. Heavy imports happen inside the commands so that
+``bas-acc --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from bas_acc.errors import BasAccError, ConfigError
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Adaptive cruise control co-simulation with barrier-state controllers, logged to MCAP.",
+)
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _one_line_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except BasAccError as exc:
+            _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        except KeyboardInterrupt:
+            _fail("interrupted", 130)
+
+    return wrapper
+
+
+def _print_json(obj: Any) -> None:
+    sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+
+
+class _LazyProgress:
+    """A rich progress bar that appears only once a run has taken a few seconds."""
+
+    def __init__(self, total: float, label: str, after_s: float = 2.0) -> None:
+        self.total, self.label, self.after_s = total, label, after_s
+        self.t0 = time.perf_counter()
+        self.bar: Any = None
+        self.task: Any = None
+
+    def __call__(self, t: float) -> None:
+        if self.bar is None:
+            if time.perf_counter() - self.t0 < self.after_s:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(
+                TextColumn("{task.description}"),
+                BarColumn(),
+                TextColumn("{task.completed:.0f}/{task.total:.0f} s simulated"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=self.total)
+        self.bar.update(self.task, completed=t)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _summary_table(summary: dict[str, Any], title: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    def fmt(x: Any, unit: str = "", nd: int = 3) -> str:
+        if x is None:
+            return "—"
+        if isinstance(x, float):
+            return f"{x:.{nd}f}{unit}"
+        return f"{x}{unit}"
+
+    v = summary["violations"]
+    rows = [
+        ("duration", fmt(summary["duration_s"], " s", 2)),
+        ("end", fmt(summary.get("end_reason"))),
+        ("min h = D − τ·v", fmt(summary["min_h_m"], " m")),
+        ("min time headway", fmt(summary["min_time_headway_s"], " s")),
+        (
+            "headway violations",
+            f"{v['count']}"
+            + (
+                f" (first at {v['first_t_s']:.2f} s, {v['total_s']:.2f} s in all)"
+                if v["count"]
+                else ""
+            ),
+        ),
+        ("collisions", fmt(summary["collisions"])),
+        ("max |z|", fmt(summary["max_abs_z"], "", 4)),
+        ("max |a| / g", fmt(summary["max_abs_accel_g"], "", 3)),
+        ("time to reach v_d", fmt(summary.get("time_to_v_desired_s"), " s", 2)),
+        ("final speed", fmt(summary.get("final_speed_mps"), " m/s", 2)),
+    ]
+    if "path" in summary:
+        rows.append(("log", str(summary["path"])))
+    table = Table(title=title, show_header=False)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for k, val in rows:
+        table.add_row(k, val)
+    Console().print(table)
+
+
+@app.command()
+@_one_line_errors
+def run(
+    world: Annotated[str | None, typer.Option(help="analytic | sumo | highway")] = None,
+    scenario: Annotated[
+        str | None, typer.Option(help="scenario name (see `bas-acc scenarios`)")
+    ] = None,
+    sumo_config: Annotated[
+        str | None, typer.Option(help="a .sumocfg instead of a scenario")
+    ] = None,
+    ego: Annotated[str | None, typer.Option(help="id of the follower vehicle")] = None,
+    controller: Annotated[
+        str | None, typer.Option(help="pidb | pid | cbf-qp | idm | sumo-acc")
+    ] = None,
+    gains: Annotated[str | None, typer.Option(help="K1 | K2 | KP,KI,KD,KB")] = None,
+    initial: Annotated[str | None, typer.Option(help="V_LEAD,V_EGO,GAP (analytic world)")] = None,
+    lead: Annotated[
+        str | None, typer.Option(help="lead profile, e.g. 'brake(v=30, decel=8)'")
+    ] = None,
+    v_desired: Annotated[float | None, typer.Option(help="desired speed v_d [m/s]")] = None,
+    tau: Annotated[float | None, typer.Option(help="time headway τ_d [s]")] = None,
+    gamma: Annotated[float | None, typer.Option(help="barrier-state gain γ")] = None,
+    barrier_mode: Annotated[str | None, typer.Option(help="integrated | computed")] = None,
+    disturbance: Annotated[
+        list[str] | None, typer.Option(help="disturbance spec (repeatable)")
+    ] = None,
+    duration: Annotated[float | None, typer.Option(help="simulated time [s]")] = None,
+    dt: Annotated[float | None, typer.Option(help="control period [s]")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed")] = None,
+    config: Annotated[Path | None, typer.Option(help="run.toml with any of these keys")] = None,
+    out: Annotated[Path | None, typer.Option(help="output .mcap path")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON summary object")] = False,
+) -> None:
+    """Run one co-simulation and write its MCAP log."""
+    from bas_acc.analysis import summarize
+    from bas_acc.config import load_run_toml
+    from bas_acc.cosim.run import resolve_run_config
+    from bas_acc.cosim.run import run as run_one
+    from bas_acc.log import read_log
+
+    given: dict[str, Any] = load_run_toml(config) if config else {}
+    cli = dict(
+        world=world,
+        scenario=scenario,
+        sumo_config=sumo_config,
+        ego=ego,
+        controller=controller,
+        gains=gains,
+        initial=initial,
+        lead=lead,
+        v_desired=v_desired,
+        tau_d=tau,
+        gamma=gamma,
+        barrier_mode=barrier_mode,
+        disturbances=tuple(disturbance) if disturbance else None,
+        duration=duration,
+        dt=dt,
+        seed=seed,
+        out=str(out) if out else None,
+    )
+    given.update({k: v for k, v in cli.items() if v is not None})
+    cfg = resolve_run_config(**given)
+    progress = _LazyProgress(cfg.duration, f"{cfg.scenario} · {cfg.controller.value}")
+    try:
+        outcome = run_one(cfg, progress=progress)
+    finally:
+        progress.close()
+    assert outcome.path is not None
+    summary = summarize(read_log(outcome.path))
+    summary["path"] = str(outcome.path)
+    summary["wall_s"] = round(outcome.result.wall_s, 4)
+    if as_json:
+        _print_json(summary)
+    else:
+        rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
+        _summary_table(
+            summary,
+            f"{cfg.world.value} · {cfg.scenario} · {cfg.controller.value} ({rt:.0f}× real time)",
+        )
+
+
+@app.command()
+@_one_line_errors
+def gains(
+    gains: Annotated[str, typer.Option(help="K1 | K2 | KP,KI,KD,KB")] = "K2",
+    gamma: Annotated[float, typer.Option(help="barrier-state gain γ")] = 1.0,
+    tau: Annotated[float, typer.Option(help="time headway τ_d [s]")] = 1.8,
+    v_desired: Annotated[float, typer.Option(help="desired speed v_d [m/s]")] = 22.0,
+    point: Annotated[str, typer.Option(help="linearization point: paper | cruise")] = "paper",
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """Closed-loop eigenvalues of the linearized PIDB safety-embedded system."""
+    from bas_acc.core import acc
+
+    points = {"paper": "PAPER_POINT", "cruise": "CRUISE_POINT"}
+    if point not in points:
+        raise ConfigError(f"point must be paper or cruise, got point={point!r}")
+    k = acc.parse_gains(gains)
+    res = acc.pidb_eigenvalues(
+        k, gamma=gamma, tau_d=tau, v_d=v_desired, point=getattr(acc, points[point])
+    )
+    if as_json:
+        _print_json(res)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"PIDB gains {list(res['gains'])}, γ = {res['gamma']:g}, point '{point}'")
+    table.add_column("#")
+    table.add_column("eigenvalue", justify="right")
+    for i, (re_, im_) in enumerate(res["eigenvalues"], 1):
+        table.add_row(str(i), f"{re_:.4f}" + (f" {im_:+.4f}j" if abs(im_) > 1e-12 else ""))
+    Console().print(table)
+    Console().print(f"linearization: {res['linearization']}")
+
+
+@app.command()
+@_one_line_errors
+def scenarios(
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """List the bundled SUMO scenarios."""
+    from bas_acc.cosim.scenarios import list_scenarios
+
+    items = list_scenarios()
+    if as_json:
+        _print_json({"scenarios": [{"name": s.name, "description": s.description} for s in items]})
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="scenarios")
+    table.add_column("name")
+    table.add_column("description")
+    for s in items:
+        table.add_row(s.name, s.description)
+    Console().print(table)
+
+
+def main() -> None:
+    """Entry point of the ``bas-acc`` console script."""
+    app()
+
+
+if __name__ == "__main__":
+    main()

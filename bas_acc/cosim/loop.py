@@ -1,0 +1,186 @@
+"""The co-simulation step loop shared by every world.
+
+Each step: observe the world, apply sensor disturbances, compute the command,
+add the actuator disturbance to ``u = Ḟ``, integrate the follower, hand the
+follower to the world, step the world, record. Safety is judged on the
+world's own gap, never on the controller's estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from bas_acc.controllers.base import Command, Controller, Observation
+from bas_acc.cosim.world import World, WorldSnapshot
+from bas_acc.vehicle import PAPER_VEHICLE, FollowerState, VehicleParams, resistance, step_follower
+
+__all__ = ["Disturbance", "RunResult", "simulate"]
+
+
+class Disturbance(Protocol):
+    """What the loop asks of a disturbance injector at each step."""
+
+    def sample(self, t: float) -> tuple[float, float, float]:
+        """Actuator [N/s], sensor gap [m] and sensor speed [m/s] disturbances at ``t``."""
+
+
+class _Recorder(Protocol):
+    def record_step(self, t: float, **fields: object) -> None: ...
+
+    def event(self, t: float, kind: str, detail: dict) -> None: ...
+
+
+@dataclass
+class RunResult:
+    """How a run ended."""
+
+    reason: str  # "duration", "collision", "ego_arrived", "barrier_state_diverged", ...
+    steps: int
+    t_end: float
+    wall_s: float
+    events: list[dict] = field(default_factory=list)
+
+
+def _finite(x: float | None) -> bool:
+    return x is not None and math.isfinite(x)
+
+
+def simulate(
+    world: World,
+    controller: Controller,
+    *,
+    duration: float,
+    tau_d: float,
+    recorder: _Recorder | None = None,
+    disturbance: Disturbance | None = None,
+    params: VehicleParams = PAPER_VEHICLE,
+    seed: int | None = None,
+    initial: WorldSnapshot | None = None,
+    follower_driven_by_world: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run ``controller`` in ``world`` for ``duration`` [s] and record every step.
+
+    The run also ends on a collision, when the world ends (ego or lead left),
+    on a non-finite follower state, and when the controller's barrier state
+    diverges (``controller.diverged``); each reason is recorded as an ``end``
+    event. ``follower_driven_by_world`` lets the simulator's own model drive the
+    follower (SUMO baselines); the controller is then only observed, not applied.
+    """
+    wall0 = time.perf_counter()
+    dt = world.dt
+    n_steps = int(round(duration / dt))
+    snap = world.reset(seed=seed) if initial is None else initial
+    fs = FollowerState(snap.ego_x, snap.ego_v, resistance(snap.ego_v, params))
+    events: list[dict] = []
+    in_violation = False
+    violation_start = 0.0
+    reason = "duration"
+    zero = (0.0, 0.0, 0.0)
+    sample = disturbance.sample if disturbance is not None else None
+    record = recorder.record_step if recorder is not None else None
+
+    def emit(t: float, kind: str, detail: dict) -> None:
+        events.append({"t": t, "kind": kind, "detail": detail})
+        if recorder is not None:
+            recorder.event(t, kind, detail)
+
+    def observation(s: WorldSnapshot, F: float, d: tuple[float, float, float]) -> Observation:
+        lead = s.lead
+        if lead is None or s.D is None:
+            return Observation(t=s.t, v_f=s.ego_v + d[2], a_f=s.ego_a, F=F)
+        return Observation(
+            t=s.t,
+            v_f=s.ego_v + d[2],
+            a_f=s.ego_a,
+            F=F,
+            D=s.D + d[1],
+            v_l=lead.v,
+            a_l=lead.a,
+            lead_id=lead.id,
+        )
+
+    d = sample(0.0) if sample else zero
+    obs = observation(snap, fs.F, d)
+    controller.reset(obs)
+    state_of = controller.internal_state
+    step = 0
+    while True:
+        t = snap.t
+        cmd: Command = controller.step(obs, dt)
+        u = cmd.u + d[0]
+        bas = state_of()
+        lead = snap.lead
+        D = snap.D
+        v = snap.ego_v
+        if D is not None:
+            h = D - tau_d * v
+            th = D / v if v > 1e-9 else None
+            if h <= 0.0 and not in_violation:
+                in_violation, violation_start = True, t
+                emit(t, "violation", {"state": "start", "h": h, "D": D, "v": v})
+            elif h > 0.0 and in_violation:
+                in_violation = False
+                emit(t, "violation", {"state": "end", "duration": t - violation_start})
+        else:
+            h = th = None
+        if record is not None:
+            record(
+                t,
+                ego_x=snap.ego_x,
+                ego_v=v,
+                ego_a=snap.ego_a,
+                ego_F=fs.F,
+                lead_id=lead.id if lead is not None else None,
+                lead_x=lead.x if lead is not None else None,
+                lead_v=lead.v if lead is not None else None,
+                lead_a=lead.a if lead is not None else None,
+                D=D,
+                time_headway=th,
+                h=h,
+                z=bas.get("z"),
+                beta=bas.get("beta"),
+                u=u,
+                F_cmd=cmd.F,
+                a_cmd=cmd.a_cmd,
+                saturated=cmd.saturated,
+                d_actuator=d[0],
+                d_sensor_D=d[1],
+                d_sensor_v=d[2],
+            )
+        if snap.ended is not None:
+            reason = snap.ended
+            break
+        if getattr(controller, "diverged", False):
+            reason = "barrier_state_diverged"
+            break
+        if step >= n_steps:
+            break
+        nxt = step_follower(fs, u, dt, params)
+        if not (math.isfinite(nxt.v) and math.isfinite(nxt.x) and math.isfinite(nxt.F)):
+            reason = "non_finite_state"
+            break
+        world.apply(None if follower_driven_by_world else nxt)
+        for ev in world.step():
+            emit(ev.t, ev.kind, ev.detail)
+        step += 1
+        snap = world.observe()
+        fs = FollowerState(snap.ego_x, snap.ego_v, nxt.F)
+        d = sample(snap.t) if sample else zero
+        obs = observation(snap, fs.F, d)
+        if progress is not None and step % 500 == 0:
+            progress(snap.t)
+    if in_violation:
+        emit(snap.t, "violation", {"state": "open", "duration": snap.t - violation_start})
+    emit(snap.t, "end", {"reason": reason, "steps": step})
+    return RunResult(
+        reason=reason,
+        steps=step,
+        t_end=snap.t,
+        wall_s=time.perf_counter() - wall0,
+        events=events,
+    )

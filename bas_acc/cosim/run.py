@@ -1,0 +1,211 @@
+"""One run from a configuration: resolve it, build the parts, simulate, record.
+
+:func:`resolve_run_config` fills what the user left unset from the scenario
+(duration, dt, desired speed, ego id), then checks everything; :func:`run`
+builds the world, the controller and the recorder and calls
+:func:`bas_acc.cosim.loop.simulate`. Every check happens before the first step.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bas_acc.config import ControllerKind, RunConfig, WorldKind, make_run_config
+from bas_acc.cosim.loop import RunResult, simulate
+from bas_acc.errors import ConfigError, UnsafeInitialStateError
+
+__all__ = [
+    "RunOutcome",
+    "resolve_run_config",
+    "build_controller",
+    "build_world",
+    "run",
+    "default_log_path",
+]
+
+_SCENARIO_KEYS = ("duration", "dt", "v_desired", "tau_d", "ego")
+
+
+@dataclass
+class RunOutcome:
+    """A finished run: its configuration, how it ended and where its log is."""
+
+    config: RunConfig
+    result: RunResult
+    path: Path | None
+
+
+def resolve_run_config(**given: Any) -> RunConfig:
+    """Resolve a run: scenario defaults first, then whatever was given explicitly."""
+    given = {k: v for k, v in given.items() if v is not None}
+    probe = make_run_config(**given)  # checks names and ranges of what was given
+    values: dict[str, Any] = {}
+    if probe.world is not WorldKind.ANALYTIC or probe.scenario != "paper":
+        scenario = _load_scenario(probe)
+        if scenario is not None:
+            for key in _SCENARIO_KEYS:
+                v = getattr(scenario, key if key != "ego" else "ego_id", None)
+                if v is not None:
+                    values[key] = v
+            if probe.world is WorldKind.ANALYTIC and getattr(scenario, "initial", None):
+                values["initial"] = tuple(scenario.initial)
+    values.update(given)
+    return make_run_config(**values)
+
+
+def _load_scenario(cfg: RunConfig) -> Any:
+    from bas_acc.cosim.scenarios import load_scenario
+
+    if cfg.sumo_config is not None:
+        return None
+    return load_scenario(cfg.scenario)
+
+
+def build_controller(cfg: RunConfig) -> Any:
+    """The controller named by the configuration (``sumo-acc`` is a passive observer)."""
+    from bas_acc.controllers import make_controller
+
+    if cfg.controller is ControllerKind.SUMO_ACC:
+        return make_controller("observer")
+    options: dict[str, Any] = {"v_d": cfg.v_desired, "tau_d": cfg.tau_d}
+    if cfg.controller in (ControllerKind.PIDB, ControllerKind.PID):
+        options["gains"] = cfg.gains
+    if cfg.controller is ControllerKind.PIDB:
+        options["gamma"] = cfg.gamma
+        options["barrier_mode"] = cfg.barrier_mode
+    return make_controller(cfg.controller.value, **options)
+
+
+def build_world(cfg: RunConfig) -> Any:
+    """The world named by the configuration, not yet reset."""
+    if cfg.world is WorldKind.ANALYTIC:
+        from bas_acc.cosim.analytic import AnalyticWorld
+        from bas_acc.lead.scripted import parse_lead_profile
+
+        lead = parse_lead_profile(cfg.lead, default_v=cfg.initial[0]) if cfg.lead else None
+        return AnalyticWorld(initial=cfg.initial, lead=lead, dt=cfg.dt)
+    if cfg.world is WorldKind.SUMO:
+        from bas_acc.cosim.sumo import SumoWorld
+
+        path = Path(cfg.sumo_config) if cfg.sumo_config else _load_scenario(cfg).sumocfg
+        ego_model = "sumo" if cfg.controller is ControllerKind.SUMO_ACC else "external"
+        return SumoWorld(path, ego_id=cfg.ego, dt=cfg.dt, seed=cfg.seed, ego_model=ego_model)
+    from bas_acc.cosim.highway import HighwayWorld  # type: ignore[import-not-found]
+
+    return HighwayWorld(cfg)
+
+
+def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
+    """``logs/<time>-<scenario>-<controller>.mcap``."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
+    name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario
+    return Path(folder) / f"{stamp}-{name}-{cfg.controller.value}.mcap"
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in (
+        "bas_acc",
+        "numpy",
+        "scipy",
+        "libsumo",
+        "eclipse-sumo",
+        "highway-env",
+        "mcap",
+        "foxglove-sdk",
+    ):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def _check_initial_state(cfg: RunConfig, world: Any) -> None:
+    snap = world.observe() if cfg.world is not WorldKind.ANALYTIC else None
+    if cfg.world is WorldKind.ANALYTIC:
+        v_l, v_f, D = cfg.initial
+    elif snap is None or snap.D is None:
+        return
+    else:
+        v_f, D = snap.ego_v, snap.D
+    h = D - cfg.tau_d * v_f
+    if h <= 0:
+        raise UnsafeInitialStateError(
+            f"initial state must be safe (h = D - tau_d*v_f > 0), got h={h:.3f} m "
+            f"with D={D:g} m, v_f={v_f:g} m/s, tau_d={cfg.tau_d:g} s"
+        )
+
+
+def run(
+    cfg: RunConfig,
+    *,
+    out: str | Path | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunOutcome:
+    """Run ``cfg``; its log goes to ``out``, else ``cfg.out``, else :func:`default_log_path`."""
+    controller = build_controller(cfg)
+    disturbance = None
+    if cfg.disturbances:
+        from bas_acc.disturbances import make_disturbance
+
+        disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed)
+    if cfg.world is WorldKind.ANALYTIC:
+        _check_initial_state(cfg, None)
+    world = build_world(cfg)
+    path: Path | None = None
+    recorder = None
+    try:
+        first = world.reset(seed=cfg.seed)
+        if cfg.world is not WorldKind.ANALYTIC:
+            _check_initial_state(cfg, world)
+        if cfg.record:
+            from bas_acc.log import Recorder
+
+            path = Path(out or cfg.out or default_log_path(cfg))
+            path.parent.mkdir(parents=True, exist_ok=True)
+            meta = cfg.to_dict()
+            meta["versions"] = _versions()
+            if disturbance is not None:
+                meta["disturbances_resolved"] = disturbance.describe()
+            recorder = Recorder(path, meta, attachments=_attachments(cfg))
+            recorder.start()
+        result = simulate(
+            world,
+            controller,
+            duration=cfg.duration,
+            tau_d=cfg.tau_d,
+            recorder=recorder,
+            disturbance=disturbance,
+            seed=cfg.seed,
+            initial=first,
+            follower_driven_by_world=cfg.controller is ControllerKind.SUMO_ACC,
+            progress=progress,
+        )
+    finally:
+        if recorder is not None:
+            recorder.finish()
+        world.close()
+    return RunOutcome(config=cfg, result=result, path=path)
+
+
+def _attachments(cfg: RunConfig) -> list[Path]:
+    if cfg.world is WorldKind.ANALYTIC:
+        if cfg.lead and cfg.lead.startswith("cycle("):
+            from bas_acc.lead.scripted import parse_lead_profile
+
+            prof = parse_lead_profile(cfg.lead)
+            return [Path(prof.path)]  # type: ignore[attr-defined]
+        return []
+    if cfg.sumo_config:
+        return [Path(cfg.sumo_config)]
+    try:
+        return list(_load_scenario(cfg).files)
+    except (ConfigError, AttributeError):
+        return []

@@ -1,0 +1,266 @@
+"""Scripted lead speed profiles: constant, steps, sinusoid, hard braking, drive cycle.
+
+A profile is a pure function of time giving the lead's speed [m/s] and
+acceleration [m/s²]. The text form used on the command line and in run files:
+
+    constant(v=10)
+    steps(t=20;40, v=10;15;5, accel=2)
+    sinusoid(mean=15, amp=5, period=20)
+    brake(v=30, decel=8, at=10, hold=5, accel=2)
+    cycle(path=drive.csv)        # CSV with columns time [s], speed [m/s]
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from bas_acc.errors import ConfigError
+
+__all__ = ["LeadProfile", "parse_lead_profile", "Constant", "Steps", "Sinusoid", "Brake", "Cycle"]
+
+
+class LeadProfile:
+    """Base class: ``speed_accel(t) -> (v, a)`` and a text ``spec`` for logging."""
+
+    spec: str = ""
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Lead speed [m/s] and acceleration [m/s²] at time ``t`` [s]."""
+        raise NotImplementedError
+
+    def v0(self) -> float:
+        """Lead speed [m/s] at t = 0."""
+        return self.speed_accel(0.0)[0]
+
+
+@dataclass(frozen=True)
+class Constant(LeadProfile):
+    """Constant lead speed."""
+
+    v: float = 10.0
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        return f"constant(v={self.v:g})"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Constant speed, zero acceleration."""
+        return self.v, 0.0
+
+
+@dataclass(frozen=True)
+class Steps(LeadProfile):
+    """Speed steps at given times, reached with a bounded acceleration ``accel`` [m/s²]."""
+
+    t: tuple[float, ...]
+    v: tuple[float, ...]
+    accel: float = 2.0
+
+    def __post_init__(self) -> None:
+        if len(self.v) != len(self.t) + 1:
+            raise ConfigError(
+                "lead steps need one more speed than times, "
+                f"got {len(self.t)} times and {len(self.v)} speeds"
+            )
+        if list(self.t) != sorted(self.t):
+            raise ConfigError(f"lead steps times must increase, got t={self.t}")
+        if not self.accel > 0:
+            raise ConfigError(f"lead steps accel must be > 0, got accel={self.accel}")
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        ts = ";".join(f"{x:g}" for x in self.t)
+        vs = ";".join(f"{x:g}" for x in self.v)
+        return f"steps(t={ts}, v={vs}, accel={self.accel:g})"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Ramp from one speed to the next at ``accel`` after each step time."""
+        v = self.v[0]
+        for ti, vi in zip(self.t, self.v[1:], strict=True):
+            if t < ti:
+                break
+            ramp = (vi - v) / self.accel if vi != v else 0.0
+            dt = t - ti
+            if dt < abs(ramp):
+                sign = 1.0 if vi > v else -1.0
+                return v + sign * self.accel * dt, sign * self.accel
+            v = vi
+        return v, 0.0
+
+
+@dataclass(frozen=True)
+class Sinusoid(LeadProfile):
+    """``v = mean + amp·sin(2πt/period)``."""
+
+    mean: float = 15.0
+    amp: float = 5.0
+    period: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not self.period > 0:
+            raise ConfigError(f"lead sinusoid period must be > 0, got period={self.period}")
+        if self.amp > self.mean:
+            raise ConfigError(
+                f"lead sinusoid amp must be <= mean (no reversing), got amp={self.amp}, "
+                f"mean={self.mean}"
+            )
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        return f"sinusoid(mean={self.mean:g}, amp={self.amp:g}, period={self.period:g})"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Sinusoidal speed and its derivative."""
+        w = 2.0 * math.pi / self.period
+        return self.mean + self.amp * math.sin(w * t), self.amp * w * math.cos(w * t)
+
+
+@dataclass(frozen=True)
+class Brake(LeadProfile):
+    """Cruise at ``v``, brake at ``decel`` from time ``at`` to a stop, wait ``hold``, go again."""
+
+    v: float = 30.0
+    decel: float = 8.0
+    at: float = 10.0
+    hold: float = 5.0
+    accel: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("decel", "accel"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(
+                    f"lead brake {name} must be > 0, got {name}={getattr(self, name)}"
+                )
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        return (
+            f"brake(v={self.v:g}, decel={self.decel:g}, at={self.at:g}, hold={self.hold:g}, "
+            f"accel={self.accel:g})"
+        )
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Piecewise-linear speed: cruise, brake, stand still, accelerate back to ``v``."""
+        if t < self.at:
+            return self.v, 0.0
+        t_stop = self.at + self.v / self.decel
+        if t < t_stop:
+            return self.v - self.decel * (t - self.at), -self.decel
+        t_go = t_stop + self.hold
+        if t < t_go:
+            return 0.0, 0.0
+        t_back = t_go + self.v / self.accel
+        if t < t_back:
+            return self.accel * (t - t_go), self.accel
+        return self.v, 0.0
+
+
+@dataclass(frozen=True)
+class Cycle(LeadProfile):
+    """A drive cycle: speed linearly interpolated from a CSV of time [s], speed [m/s]."""
+
+    path: Path
+    times: tuple[float, ...]
+    speeds: tuple[float, ...]
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Cycle:
+        """Read a two-column CSV (a header row is allowed)."""
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"lead cycle path must be an existing CSV file, got path='{p}'")
+        times: list[float] = []
+        speeds: list[float] = []
+        with p.open(newline="") as fh:
+            for i, row in enumerate(csv.reader(fh)):
+                if not row or row[0].strip().startswith("#"):
+                    continue
+                try:
+                    t, v = float(row[0]), float(row[1])
+                except (ValueError, IndexError):
+                    if i == 0:
+                        continue  # header
+                    raise ConfigError(
+                        f"{p}: line {i + 1} must be 'time,speed' numbers, got {row!r}"
+                    ) from None
+                if times and t <= times[-1]:
+                    raise ConfigError(f"{p}: times must increase, got {t} after {times[-1]}")
+                if v < 0:
+                    raise ConfigError(f"{p}: speed must be >= 0, got {v} at t={t}")
+                times.append(t)
+                speeds.append(v)
+        if len(times) < 2:
+            raise ConfigError(f"{p}: a drive cycle needs at least two rows of time,speed")
+        return cls(path=p, times=tuple(times), speeds=tuple(speeds))
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        return f"cycle(path={self.path})"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Linear interpolation; constant before the first and after the last row."""
+        ts, vs = self.times, self.speeds
+        if t <= ts[0]:
+            return vs[0], 0.0
+        if t >= ts[-1]:
+            return vs[-1], 0.0
+        i = bisect.bisect_right(ts, t) - 1
+        a = (vs[i + 1] - vs[i]) / (ts[i + 1] - ts[i])
+        return vs[i] + a * (t - ts[i]), a
+
+
+_SPEC = re.compile(r"^\s*([a-z_]+)\s*(?:\((.*)\))?\s*$")
+_KINDS: dict[str, tuple[str, ...]] = {
+    "constant": ("v",),
+    "steps": ("t", "v", "accel"),
+    "sinusoid": ("mean", "amp", "period"),
+    "brake": ("v", "decel", "at", "hold", "accel"),
+    "cycle": ("path",),
+}
+
+
+def parse_lead_profile(spec: str, default_v: float = 10.0) -> LeadProfile:
+    """Parse the text form of a lead profile (see the module docstring)."""
+    m = _SPEC.match(spec)
+    if not m or m.group(1) not in _KINDS:
+        raise ConfigError(
+            f"lead must be one of {', '.join(_KINDS)} with (key=value, ...), got lead='{spec}'"
+        )
+    kind, body = m.group(1), m.group(2) or ""
+    kw: dict[str, str] = {}
+    for part in filter(None, (p.strip() for p in body.split(","))):
+        key, sep, value = part.partition("=")
+        key = key.strip()
+        if not sep or key not in _KINDS[kind]:
+            raise ConfigError(
+                f"lead {kind} takes {', '.join(_KINDS[kind])}, got '{part}' in lead='{spec}'"
+            )
+        kw[key] = value.strip()
+    try:
+        if kind == "cycle":
+            if "path" not in kw:
+                raise ConfigError(f"lead cycle needs path=FILE.csv, got lead='{spec}'")
+            return Cycle.from_csv(kw["path"])
+        if kind == "steps":
+            if "t" not in kw or "v" not in kw:
+                raise ConfigError(f"lead steps needs t=T1;T2.. and v=V0;V1;.., got lead='{spec}'")
+            return Steps(
+                t=tuple(float(x) for x in kw["t"].split(";")),
+                v=tuple(float(x) for x in kw["v"].split(";")),
+                accel=float(kw.get("accel", 2.0)),
+            )
+        values = {k: float(v) for k, v in kw.items()}
+        if kind == "constant":
+            return Constant(v=values.get("v", default_v))
+        if kind == "sinusoid":
+            return Sinusoid(**values)
+        return Brake(**values)
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"lead values must be numbers, got lead='{spec}'") from None
