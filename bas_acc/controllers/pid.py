@@ -1,0 +1,91 @@
+r"""PID cruise control without a barrier state: the baseline that ignores the headway.
+
+The PIDB law of the paper (section "Adaptive Cruise Control via Barrier States")
+with the barrier feedback removed:
+
+.. math:: u = \dot F = -\big(K_P (v_f - v_d) + K_I \textstyle\int e + K_D \dot v_f\big).
+
+It regulates the speed to ``v_d`` whatever is ahead, so in the paper scenario
+(a slower lead) it violates :math:`h = D - \tau_d v_f > 0`.
+"""
+
+from __future__ import annotations
+
+from bas_acc.controllers._common import check_positive
+from bas_acc.controllers.base import Command, Observation
+from bas_acc.controllers.pidb import K2, parse_gains
+from bas_acc.errors import ConfigError
+from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration
+
+__all__ = ["PID"]
+
+
+class PID:
+    r"""PID speed controller commanding the force rate ``u`` [N/s].
+
+    Parameters
+    ----------
+    gains : str or tuple of 3 or 4 float
+        ``(K_P, K_I, K_D)`` [N/m, N/m/s, N·s/m], or anything
+        :func:`~bas_acc.controllers.pidb.parse_gains`
+        accepts (``"K1"``, ``"K2"``, four numbers), whose ``K_B`` is then ignored.
+    v_d : float
+        Desired speed [m/s], > 0.
+    params : VehicleParams
+        Follower parameters (for the logged acceleration).
+
+    Notes
+    -----
+    The integral :math:`\int e` [m] uses the trapezoidal rule over the sample times.
+    """
+
+    name = "pid"
+
+    def __init__(
+        self,
+        gains: str | tuple[float, ...] = K2,
+        *,
+        v_d: float = 22.0,
+        params: VehicleParams = PAPER_VEHICLE,
+    ) -> None:
+        if isinstance(gains, (tuple, list)) and len(gains) == 3:
+            KP, KI, KD, _ = parse_gains((*gains, 0.0))
+        else:
+            try:
+                KP, KI, KD, _ = parse_gains(gains)  # type: ignore[arg-type]
+            except ConfigError:
+                raise ConfigError(
+                    f"gains must be K1, K2 or three numbers KP,KI,KD, got gains={gains!r}"
+                ) from None
+        self.gains = (KP, KI, KD)
+        self.v_d = check_positive("v_d", v_d)
+        if not isinstance(params, VehicleParams):
+            raise ConfigError(f"params must be a VehicleParams, got params={params!r}")
+        self.params = params
+        self.integral_e = 0.0
+        self._t = 0.0
+        self._e = 0.0
+
+    def reset(self, observation: Observation) -> None:
+        """Zero the integrator at the first observation."""
+        self.integral_e = 0.0
+        self._t = observation.t
+        self._e = observation.v_f - self.v_d
+
+    def step(self, observation: Observation, dt: float) -> Command:
+        """Return the command for the next ``dt`` [s]."""
+        obs = observation
+        e = obs.v_f - self.v_d
+        interval = obs.t - self._t
+        if interval > 0.0:
+            self.integral_e += 0.5 * (self._e + e) * interval
+        self._e = e
+        self._t = obs.t
+        KP, KI, KD = self.gains
+        u = -(KP * e + KI * self.integral_e + KD * obs.a_f)
+        F_next = obs.F + u * dt
+        return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
+
+    def internal_state(self) -> dict[str, float | None]:
+        """Return ``z`` and ``beta`` (None: no barrier) and ``integral_e`` [m]."""
+        return {"z": None, "beta": None, "integral_e": self.integral_e}
