@@ -471,8 +471,9 @@ class PIDB:
             F_target = -p.M * self.emergency_decel
         else:
             F_target = min(obs.F, 0.0)
-        if self.force_bounds is not None:
-            F_target = max(F_target, self.force_bounds.F_min)
+        fb = self.force_bounds
+        if fb is not None:  # stay strictly inside the bounds (the barriers need g > 0)
+            F_target = max(F_target, fb.F_min + 1e-3 * (fb.F_max - fb.F_min))
         u = (F_target - obs.F) / dt
         self._u = u
         self._F = obs.F
