@@ -32,16 +32,20 @@ from enum import StrEnum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
+from scipy.optimize import brentq
 
 from bas_acc.core.barrier import BarrierOperator
-from bas_acc.core.linearize import numerical_jacobian
+from bas_acc.core.linearize import central_difference, numerical_jacobian
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
 
 __all__ = ["SafetyEmbeddedSystem", "SimulationResult", "BarrierStateMode"]
 
 Vector = NDArray[np.float64]
 Controller = Callable[[float, Vector], ArrayLike]
+_SOLVERS = {
+    "RK45": RK45, "RK23": RK23, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA
+}
 
 
 class BarrierStateMode(StrEnum):
@@ -230,7 +234,7 @@ class SafetyEmbeddedSystem:
             return np.atleast_2d(np.asarray(self.h_grad(xv), dtype=np.float64)).reshape(
                 self.n_z, self.n_x
             )
-        return numerical_jacobian(self.safety, xv)
+        return central_difference(self.safety, xv)
 
     def beta(self, x: ArrayLike) -> Vector:
         r"""Barriers :math:`\beta_i(x) = \mathbf{B}_i(h_i(x))`, shape (q,)."""
@@ -374,7 +378,7 @@ class SafetyEmbeddedSystem:
         state_bound: float = 1e8,
         method: str = "RK45",
     ) -> SimulationResult:
-        r"""Simulate :math:`\dot{\bar x} = \bar f(\bar x, u(t, \bar x))` with ``solve_ivp``.
+        r"""Simulate :math:`\dot{\bar x} = \bar f(\bar x, u(t, \bar x))` with a SciPy ODE solver.
 
         The run stops early, with ``status``/``reason`` saying why, when any
         :math:`h_i(x) \le 0` (``"unsafe"``), when the state is not finite
@@ -393,8 +397,14 @@ class SafetyEmbeddedSystem:
             Initial barrier state (integrated mode only); default :math:`\beta(x_0) - \beta_0`.
         mode : BarrierStateMode or str
             ``"integrated"`` (z from :math:`\dot z = f_b`) or ``"computed"`` (z = β(x) − β0).
-        t_eval, max_step, rtol, atol, method
-            Passed to :func:`scipy.integrate.solve_ivp`.
+        t_eval : array_like, optional
+            Output times [s]; default: every solver step.
+        max_step, rtol, atol : float
+            Solver settings, as in :func:`scipy.integrate.solve_ivp`.
+        method : str
+            ``"RK45"``, ``"RK23"``, ``"DOP853"``, ``"Radau"``, ``"BDF"`` or ``"LSODA"``
+            (the same integrators ``solve_ivp`` uses; stepped here so that the h <= 0
+            crossing is located by root finding on the step's dense output).
         state_bound : float
             Divergence threshold on :math:`\max_i |\bar x_i|`.
         """
@@ -437,47 +447,87 @@ class SafetyEmbeddedSystem:
             )
             if not (np.all(np.isfinite(dy)) and np.all(np.isfinite(y))) and not first_bad:
                 first_bad.append(t)
+                h_bad = self.safety(xb[:n]) if np.all(np.isfinite(xb[:n])) else np.zeros(0)
+                if np.any(h_bad <= 0):
+                    first_bad.append(float(np.argmin(h_bad)))
             return dy
 
-        events = []
-        for i in range(q):
-            def ev(t: float, y: Vector, i: int = i) -> float:
-                return float(self.safety(y[:n])[i])
-
-            ev.terminal = True  # type: ignore[attr-defined]
-            ev.direction = -1  # type: ignore[attr-defined]
-            events.append(ev)
-
-        def bound(t: float, y: Vector) -> float:
-            return float(state_bound - np.max(np.abs(y))) if np.all(np.isfinite(y)) else -1.0
-
-        bound.terminal = True  # type: ignore[attr-defined]
-        events.append(bound)
-        sol = solve_ivp(
-            rhs, (0.0, float(t_final)), y0, method=method, t_eval=t_eval, events=events,
-            max_step=max_step, rtol=rtol, atol=atol,
+        if method not in _SOLVERS:
+            raise ConfigError(
+                f"method must be one of {sorted(_SOLVERS)}, got method={method!r}"
+            )
+        grid = None if t_eval is None else np.sort(np.asarray(t_eval, dtype=np.float64))
+        solver = _SOLVERS[method](
+            rhs, 0.0, y0, float(t_final), max_step=max_step, rtol=rtol, atol=atol
         )
-        status, reason = "completed", "completed"
-        for i in range(q):
-            if sol.t_events[i].size:
-                status = "unsafe"
-                reason = f"unsafe: h <= 0 at t={sol.t_events[i][0]:.6g} s (constraint {i})"
-                break
-        else:
-            if sol.t_events[q].size:
-                status = "diverged"
-                reason = f"diverged: |state| > {state_bound:g} at t={sol.t_events[q][0]:.6g} s"
-            elif sol.status == -1:
-                if first_bad:
+        ts: list[float] = [0.0]
+        ys_list: list[Vector] = [y0.copy()]
+        if grid is not None:
+            ts, ys_list = [], []
+            k_grid = 0
+            while k_grid < grid.size and grid[k_grid] <= 0.0:
+                ts.append(float(grid[k_grid]))
+                ys_list.append(y0.copy())
+                k_grid += 1
+        status, reason = "", ""
+        while not status:
+            message = solver.step()
+            t_old, t_new, y_new = float(solver.t_old or 0.0), float(solver.t), solver.y.copy()
+            if solver.status == "failed":
+                if len(first_bad) == 2:
+                    status = "unsafe"
+                    reason = (
+                        f"unsafe: h <= 0 at t={first_bad[0]:.6g} s "
+                        f"(constraint {int(first_bad[1])}, the barrier is undefined beyond)"
+                    )
+                elif first_bad:
                     status, reason = "non-finite", f"non-finite state at t={first_bad[0]:.6g} s"
                 else:
-                    status, reason = "solver-failed", f"solver failed: {sol.message}"
-        ys = np.array([full(sol.y[:, k]) for k in range(sol.t.size)]).reshape(sol.t.size, n + q)
+                    status, reason = "solver-failed", f"solver failed at t={t_new:.6g} s: {message}"
+                break
+            if not np.all(np.isfinite(y_new)):
+                status, reason = "non-finite", f"non-finite state at t={t_new:.6g} s"
+                break
+            dense = solver.dense_output()
+            t_stop = None
+            h_new = self.safety(y_new[:n])
+            if np.any(h_new <= 0):
+                i = int(np.argmin(h_new))
+                t_stop = t_new
+                try:
+                    t_stop = float(
+                        brentq(lambda s, i=i, d=dense: self.safety(d(s)[:n])[i], t_old, t_new)
+                    )
+                except ValueError:
+                    pass
+                status = "unsafe"
+                reason = f"unsafe: h <= 0 at t={t_stop:.6g} s (constraint {i})"
+            elif np.max(np.abs(y_new)) > state_bound:
+                t_stop = t_new
+                status = "diverged"
+                reason = f"diverged: |state| > {state_bound:g} at t={t_new:.6g} s"
+            elif solver.status == "finished":
+                status, reason = "completed", "completed"
+            t_end = t_new if t_stop is None else t_stop
+            if grid is None:
+                ts.append(t_end)
+                ys_list.append(y_new if t_stop is None else dense(t_stop))
+            else:
+                while k_grid < grid.size and grid[k_grid] <= t_end:
+                    ts.append(float(grid[k_grid]))
+                    ys_list.append(dense(grid[k_grid]))
+                    k_grid += 1
+                if t_stop is not None and (not ts or ts[-1] < t_stop):
+                    ts.append(t_stop)
+                    ys_list.append(dense(t_stop))
+        t_arr = np.asarray(ts, dtype=np.float64)
+        y_arr = np.array(ys_list).reshape(t_arr.size, -1)
+        ys = np.array([full(y_arr[k]) for k in range(t_arr.size)]).reshape(t_arr.size, n + q)
         us = np.array(
-            [np.atleast_1d(np.asarray(controller(sol.t[k], ys[k]), dtype=np.float64))
-             for k in range(sol.t.size)]
-        ).reshape(sol.t.size, -1)
-        hs = np.array([self.safety(ys[k, :n]) for k in range(sol.t.size)]).reshape(sol.t.size, q)
+            [np.atleast_1d(np.asarray(controller(t_arr[k], ys[k]), dtype=np.float64))
+             for k in range(t_arr.size)]
+        ).reshape(t_arr.size, -1)
+        hs = np.array([self.safety(ys[k, :n]) for k in range(t_arr.size)]).reshape(t_arr.size, q)
         return SimulationResult(
-            t=sol.t, x=ys[:, :n], z=ys[:, n:], u=us, h=hs, status=status, reason=reason
+            t=t_arr, x=ys[:, :n], z=ys[:, n:], u=us, h=hs, status=status, reason=reason
         )

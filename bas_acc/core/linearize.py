@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from bas_acc.errors import ConfigError
 
-__all__ = ["numerical_jacobian", "linearize"]
+__all__ = ["numerical_jacobian", "central_difference", "linearize"]
 
 
 def _as_vector(name: str, value: ArrayLike) -> NDArray[np.float64]:
@@ -51,6 +51,15 @@ def numerical_jacobian(
     x0 = _as_vector("x", x)
     if eps is not None and not (eps > 0 and np.isfinite(eps)):
         raise ConfigError(f"eps must be > 0, got eps={eps!r}")
+    return central_difference(fun, x0, eps)
+
+
+def central_difference(
+    fun: Callable[[NDArray[np.float64]], ArrayLike],
+    x0: NDArray[np.float64],
+    eps: float | None = None,
+) -> NDArray[np.float64]:
+    """:func:`numerical_jacobian` without input checks (for use inside ODE right-hand sides)."""
     f0 = np.atleast_1d(np.asarray(fun(x0), dtype=np.float64))
     jac = np.empty((f0.shape[0], x0.shape[0]))
     base = np.finfo(np.float64).eps ** (1.0 / 3.0)
