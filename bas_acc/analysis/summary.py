@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bas_acc.analysis.headway import violation_runs
+
 __all__ = ["summarize", "violation_intervals"]
 
 G = 9.81  # [m/s²]
@@ -33,23 +35,12 @@ def violation_intervals(
 
     A sample with h ≤ 0 counts for its own sample period, so a single bad
     sample has a duration of one step; ``end`` is the time of the first safe
-    sample after it (or the last time plus one step).
+    sample after it, or the last bad sample plus one step at the end of the
+    log or at a hole in the samples (no lead for a while). NaN is not a
+    violation. :func:`bas_acc.analysis.headway.check_headway` uses the same rule.
     """
-    if t.size == 0:
-        return []
-    bad = ~(h > 0)  # nan (no lead) is not a violation
-    bad &= np.isfinite(h)
-    if not bad.any():
-        return []
-    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    edges = np.diff(np.concatenate(([0], bad.astype(np.int8), [0])))
-    starts = np.flatnonzero(edges == 1)
-    ends = np.flatnonzero(edges == -1)
-    out = []
-    for s, e in zip(starts, ends, strict=True):
-        t_end = float(t[e]) if e < t.size else float(t[-1]) + step
-        out.append((float(t[s]), t_end))
-    return out
+    bad = np.isfinite(h) & ~(h > 0)
+    return [(float(t[first]), end) for first, _, end, _ in violation_runs(t, bad)]
 
 
 def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:

@@ -1,0 +1,273 @@
+"""Headway checks on a log: where ``h = D − τ·v_f ≤ 0``, for how long, how deep.
+
+The check is recomputed from the logged gap ``D`` (``/acc/gap``) and follower
+speed ``v`` (``/ego/state``) with the τ it is asked about, never read from the
+logged ``h``, so a log can be judged against a stricter headway than it was
+run with. A violation is a run of consecutive control steps with ``h ≤ 0``
+(optionally also ``D < min_gap``); it ends at the first safe step, at a hole in
+the gap messages (no lead), or at the end of the log (then it is *open*).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bas_acc.errors import ConfigError
+
+__all__ = [
+    "DEFAULT_TAU_D",
+    "Violation",
+    "HeadwayCheck",
+    "check_headway",
+    "violation_runs",
+    "sample_period",
+]
+
+DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration gives τ_d
+_EPS = 1e-6  # [s] tolerance when comparing event and sample times
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One violation: when it starts and ends [s], its depth and whether it is excused."""
+
+    start_s: float
+    end_s: float
+    min_h_m: float  # deepest h in the interval [m]
+    t_min_s: float  # time of the deepest h [s]
+    D_m: float  # gap at the deepest h [m]
+    v_mps: float  # follower speed at the deepest h [m/s]
+    open: bool = False  # still violated when the log (or the lead) ends
+    cause: str = "headway"  # "headway", "min_gap" or "headway+min_gap"
+    excused: bool = False  # started at a lead change and ended within the grace time
+
+    @property
+    def duration_s(self) -> float:
+        """``end_s − start_s`` [s]."""
+        return self.end_s - self.start_s
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-able dict of every field plus ``duration_s``."""
+        return {
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "duration_s": round(self.duration_s, 9),
+            "min_h_m": self.min_h_m,
+            "t_min_s": self.t_min_s,
+            "D_m": self.D_m,
+            "v_mps": self.v_mps,
+            "open": self.open,
+            "cause": self.cause,
+            "excused": self.excused,
+        }
+
+
+@dataclass(frozen=True)
+class HeadwayCheck:
+    """The verdict on one log: every violation found, and which of them count."""
+
+    name: str  # file name of the log
+    path: str
+    tau_d: float  # [s] the τ the log was judged with
+    min_gap: float | None  # [m]
+    grace_s: float  # [s]
+    min_h_m: float | None  # smallest h over the log [m] (None: no gap sample)
+    violations: tuple[Violation, ...] = field(default_factory=tuple)
+
+    @property
+    def counted(self) -> tuple[Violation, ...]:
+        """The violations that are not excused by the grace rule."""
+        return tuple(v for v in self.violations if not v.excused)
+
+    @property
+    def excused(self) -> tuple[Violation, ...]:
+        """The violations excused by the grace rule."""
+        return tuple(v for v in self.violations if v.excused)
+
+    @property
+    def passed(self) -> bool:
+        """Whether no counted violation was found."""
+        return not self.counted
+
+    def line(self) -> str:
+        """One line: ``PASS path min_h=…m`` or ``FAIL path min_h=…m first=…s duration=…s``."""
+        words = ["PASS" if self.passed else "FAIL", self.path, f"min_h={_num(self.min_h_m)}m"]
+        counted = self.counted
+        if counted:
+            first = counted[0]
+            words += [f"first={first.start_s:.2f}s", f"duration={first.duration_s:.2f}s"]
+            if len(counted) > 1:
+                total = sum(v.duration_s for v in counted)
+                words += [f"violations={len(counted)}", f"total={total:.2f}s"]
+        if self.excused:
+            words.append(f"excused={len(self.excused)}")
+        return " ".join(words)
+
+    def message(self) -> str:
+        """A sentence on the first counted violation (empty when the log passes)."""
+        counted = self.counted
+        if not counted:
+            return ""
+        v = counted[0]
+        what = "headway violated" if "headway" in v.cause else f"gap below {self.min_gap:g} m"
+        span = f"for {v.duration_s:.2f} s" + (" (still violated at the end)" if v.open else "")
+        text = (
+            f"{what} at t={v.start_s:.2f} s {span}, min h={v.min_h_m:.2f} m "
+            f"(D={v.D_m:.2f} m, v={v.v_mps:.2f} m/s at t={v.t_min_s:.2f} s, "
+            f"tau={self.tau_d:g} s) in {self.name}"
+        )
+        if len(counted) > 1:
+            total = sum(x.duration_s for x in counted)
+            text += f"; {len(counted)} violations, {total:.2f} s in all"
+        return text
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-able dict of the verdict."""
+        return {
+            "path": self.path,
+            "passed": self.passed,
+            "tau_d_s": self.tau_d,
+            "min_gap_m": self.min_gap,
+            "grace_s": self.grace_s,
+            "min_h_m": self.min_h_m,
+            "violations": [v.as_dict() for v in self.violations],
+        }
+
+
+def _num(x: float | None) -> str:
+    return "nan" if x is None else f"{x:.3f}"
+
+
+def sample_period(t: NDArray[np.float64]) -> float:
+    """The control period [s] of a time axis: the median step (0 for fewer than 2 samples)."""
+    return float(np.median(np.diff(t))) if t.size > 1 else 0.0
+
+
+def violation_runs(
+    t: NDArray[np.float64], bad: NDArray[np.bool_], step: float | None = None
+) -> list[tuple[int, int, float, bool]]:
+    """Runs of consecutive bad samples as ``(first, last, end_s, open)``.
+
+    A run also ends at a hole in the time axis (a step more than 1.5 periods,
+    e.g. no lead for a while); ``end_s`` is the time of the first safe sample,
+    or the last bad sample plus one period at a hole or at the end of the log
+    (then ``open`` is true at the end of the log).
+    """
+    if t.size == 0 or not bad.any():
+        return []
+    step = sample_period(t) if step is None else step
+    idx = np.flatnonzero(bad)
+    # split where consecutive bad indices are not adjacent or the time jumps
+    jumps = (np.diff(idx) != 1) | (np.diff(t[idx]) > 1.5 * step + _EPS)
+    starts = np.concatenate(([0], np.flatnonzero(jumps) + 1))
+    ends = np.concatenate((np.flatnonzero(jumps), [idx.size - 1]))
+    out = []
+    for s, e in zip(starts, ends, strict=True):
+        first, last = int(idx[s]), int(idx[e])
+        nxt = last + 1
+        if nxt < t.size and t[nxt] - t[last] <= 1.5 * step + _EPS:
+            out.append((first, last, float(t[nxt]), False))
+        else:
+            out.append((first, last, float(t[last]) + step, nxt >= t.size))
+    return out
+
+
+def check_headway(
+    log: Any,
+    tau_d: float | None = None,
+    *,
+    min_gap: float | None = None,
+    grace: float = 0.0,
+) -> HeadwayCheck:
+    """Judge ``log`` (a :class:`bas_acc.log.Log`): every step with ``h ≤ 0`` is a violation.
+
+    ``tau_d`` [s] defaults to the run's configured τ_d, else 1.8 s. With
+    ``min_gap`` [m] a gap ``D < min_gap`` is a violation too. ``grace`` [s]
+    excuses a violation that starts at a ``lead_changed`` event (or within
+    one step after it) and ends within ``grace`` seconds: a cut-in into the
+    unsafe set that the controller did not cause. An open violation (still
+    violated when the log ends) is never excused. Raises
+    :class:`bas_acc.errors.LogError` when the log has no ``/acc/gap`` or no
+    ``/ego/state`` messages.
+    """
+    config = log.run_config or {}
+    if tau_d is None:
+        tau_d = float(config.get("tau_d", DEFAULT_TAU_D))
+    if not (isinstance(tau_d, (int, float)) and math.isfinite(tau_d) and tau_d > 0):
+        raise ConfigError(f"tau must be > 0 s, got tau={tau_d!r}")
+    if min_gap is not None and not (math.isfinite(min_gap) and min_gap >= 0):
+        raise ConfigError(f"min_gap must be >= 0 m, got min_gap={min_gap!r}")
+    if not (math.isfinite(grace) and grace >= 0):
+        raise ConfigError(f"grace must be >= 0 s, got grace={grace!r}")
+    gap = log.topic("/acc/gap")
+    ego = log.topic("/ego/state")
+    t = np.asarray(gap["t"], dtype=float)
+    D = np.asarray(gap["D"], dtype=float)
+    v = _at(t, np.asarray(ego["t"], dtype=float), np.asarray(ego["v"], dtype=float))
+    h = D - tau_d * v
+    finite = np.isfinite(h)
+    bad_h = finite & (h <= 0.0)
+    bad_d = np.isfinite(D) & (D < min_gap) if min_gap is not None else np.zeros_like(bad_h)
+    dt = config.get("dt")
+    step = float(dt) if isinstance(dt, (int, float)) and dt > 0 else sample_period(t)
+    changes = np.array(
+        [float(e["t"]) for e in log.events if e.get("kind") == "lead_changed"], dtype=float
+    )
+    found = []
+    for first, last, end_s, is_open in violation_runs(t, bad_h | bad_d, step):
+        sl = slice(first, last + 1)
+        seg = np.where(np.isfinite(h[sl]), h[sl], np.inf)
+        k = first + int(np.argmin(seg))
+        start_s = float(t[first])
+        cause = "+".join(
+            name for name, mask in (("headway", bad_h), ("min_gap", bad_d)) if mask[sl].any()
+        )
+        at_change = bool(
+            changes.size
+            and np.any((changes - _EPS <= start_s) & (start_s <= changes + step + _EPS))
+        )
+        excused = at_change and not is_open and end_s - start_s <= grace + _EPS
+        found.append(
+            Violation(
+                start_s=start_s,
+                end_s=end_s,
+                min_h_m=float(h[k]),
+                t_min_s=float(t[k]),
+                D_m=float(D[k]),
+                v_mps=float(v[k]),
+                open=is_open,
+                cause=cause,
+                excused=excused,
+            )
+        )
+    path = str(log.path)
+    return HeadwayCheck(
+        name=_name(path),
+        path=path,
+        tau_d=float(tau_d),
+        min_gap=min_gap,
+        grace_s=float(grace),
+        min_h_m=float(np.min(h[finite])) if finite.any() else None,
+        violations=tuple(found),
+    )
+
+
+def _at(t: NDArray[np.float64], t_src: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray:
+    """``x`` sampled at the times ``t``: exact where the times match, else interpolated."""
+    if t_src.size == 0:
+        return np.full_like(t, np.nan)
+    ns, ns_src = np.rint(t * 1e9).astype(np.int64), np.rint(t_src * 1e9).astype(np.int64)
+    i = np.clip(np.searchsorted(ns_src, ns), 0, ns_src.size - 1)
+    exact = ns_src[i] == ns
+    out = np.interp(t, t_src, x)
+    out[exact] = x[i[exact]]
+    return out
+
+
+def _name(path: str) -> str:
+    return path.replace("\\", "/").rsplit("/", 1)[-1]
