@@ -1,0 +1,146 @@
+"""A log as tables: one row per control step, and the events on their own.
+
+Columns are named after the Foxglove message path of the field,
+``/topic.field`` (``/ego/state.v``, ``/acc/gap.h``), so the same name finds
+the series in Foxglove and in the table. Rows are the ``/ego/state`` times
+(one per control step); a topic without a message at a step (``/lead/state``
+and ``/acc/gap`` while no vehicle is ahead) leaves the cell empty (null).
+pyarrow is imported only when a table is written.
+"""
+
+from __future__ import annotations
+
+import json
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bas_acc.errors import ConfigError
+
+__all__ = [
+    "ExportFormat",
+    "STEP_TOPIC",
+    "step_table",
+    "events_table",
+    "events_path",
+    "export_log",
+]
+
+STEP_TOPIC = "/ego/state"  # written at every control step: its times are the rows
+
+
+class ExportFormat(StrEnum):
+    """File formats of :func:`export_log`."""
+
+    CSV = "csv"
+    PARQUET = "parquet"
+
+
+def step_table(log: Any) -> dict[str, np.ndarray]:
+    """Columns ``t`` then ``/topic.field`` of every JSON topic, aligned on the control steps.
+
+    A topic's message is placed on the step with the same log time (to the
+    nanosecond); numeric cells without a message are NaN, text and boolean
+    cells None (all are null once written).
+    """
+    base = log.topic(STEP_TOPIC)
+    t = np.asarray(base["t"], dtype=float)
+    ns = np.rint(t * 1e9).astype(np.int64)
+    columns: dict[str, np.ndarray] = {"t": t}
+    for name in sorted(log.topics, key=lambda n: (n != STEP_TOPIC, n)):
+        fields = log.topics[name]
+        if name == "/events" or "t" not in fields:
+            continue
+        tn = np.rint(np.asarray(fields["t"], dtype=float) * 1e9).astype(np.int64)
+        row = np.searchsorted(ns, tn)
+        ok = (row < ns.size) & (ns[np.minimum(row, ns.size - 1)] == tn)
+        for key, values in fields.items():
+            if key == "t":
+                continue
+            values = np.asarray(values)
+            if values.dtype.kind == "b":  # nullable booleans: True, False or None
+                col = np.full(ns.size, None, dtype=object)
+                col[row[ok]] = values[ok].tolist()
+            elif values.dtype.kind in "fiu":
+                col = np.full(ns.size, np.nan)
+                col[row[ok]] = values[ok].astype(float)
+            else:
+                col = np.full(ns.size, None, dtype=object)
+                col[row[ok]] = values[ok]
+            columns[f"{name}.{key}"] = col
+    return columns
+
+
+def events_table(log: Any) -> dict[str, np.ndarray]:
+    """Columns ``t``, ``kind`` and ``detail`` (a JSON string) of the log's events."""
+    events = list(log.events)
+    details = [json.dumps(e.get("detail") or {}, sort_keys=True, default=str) for e in events]
+    return {
+        "t": np.array([float(e["t"]) for e in events], dtype=float),
+        "kind": np.array([str(e["kind"]) for e in events], dtype=object),
+        "detail": np.array(details, dtype=object),
+    }
+
+
+def events_path(out: str | Path, fmt: ExportFormat | str) -> Path:
+    """Where the events of an export to ``out`` go: ``run.csv`` → ``run.events.csv``."""
+    fmt = ExportFormat(fmt)
+    out = Path(out)
+    stem = out.name[: -len(out.suffix)] if out.suffix else out.name
+    return out.with_name(f"{stem}.events.{fmt.value}")
+
+
+def export_log(
+    log: Any, out: str | Path, fmt: ExportFormat | str | None = None
+) -> tuple[Path, Path]:
+    """Write the step table to ``out`` and the events next to it; return both paths.
+
+    ``fmt`` defaults to the suffix of ``out`` (``.csv`` or ``.parquet``).
+    """
+    out = Path(out)
+    if fmt is None:
+        fmt = out.suffix.lstrip(".").lower()
+    try:
+        fmt = ExportFormat(fmt)
+    except ValueError:
+        raise ConfigError(f"format must be csv or parquet, got format={str(fmt)!r}") from None
+    if out.is_dir():
+        raise ConfigError(f"output must be a file path, got the folder {str(out)!r}")
+    if not out.parent.is_dir():
+        raise ConfigError(f"output folder {str(out.parent)!r} does not exist")
+    steps = step_table(log)
+    events = events_table(log)
+    ev_out = events_path(out, fmt)
+    _write(steps, out, fmt)
+    _write(events, ev_out, fmt)
+    return out, ev_out
+
+
+def _write(columns: dict[str, np.ndarray], path: Path, fmt: ExportFormat) -> None:
+    import pyarrow as pa
+
+    arrays = {}
+    for name, arr in columns.items():
+        if arr.dtype.kind == "f":
+            arrays[name] = pa.array(arr, mask=np.isnan(arr))
+        elif arr.dtype == object:
+            cells = arr.tolist()
+            known = [c for c in cells if c is not None]
+            kind = pa.bool_() if known and all(isinstance(c, bool) for c in known) else pa.string()
+            arrays[name] = pa.array(cells, type=kind)
+        else:
+            arrays[name] = pa.array(arr)
+    table = pa.table(arrays)
+    try:
+        if fmt is ExportFormat.CSV:
+            import pyarrow.csv as pacsv
+
+            pacsv.write_csv(table, path)
+        else:
+            import pyarrow.parquet as pq
+
+            pq.write_table(table, path)
+    except OSError as exc:
+        raise ConfigError(f"cannot write {path}: {exc}") from exc

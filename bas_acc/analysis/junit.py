@@ -1,0 +1,65 @@
+"""JUnit XML reports of headway checks, one testcase per log (written with junitparser).
+
+A passing log is a plain testcase, a violating one carries a ``<failure>``
+whose message is the first violation and whose text lists them all, and a
+log that could not be read carries an ``<error>``. CI systems (GitLab,
+Jenkins, GitHub Actions reporters) show these as test results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from bas_acc.analysis.headway import HeadwayCheck
+from bas_acc.errors import ConfigError
+
+__all__ = ["BadLog", "CLASSNAME", "write_junit"]
+
+CLASSNAME = "bas_acc.check"
+
+
+@dataclass(frozen=True)
+class BadLog:
+    """A log that could not be judged: its path and the one-line reason."""
+
+    path: str
+    message: str
+
+
+def write_junit(
+    results: Sequence[tuple[HeadwayCheck | BadLog, float]],
+    out: str | Path,
+    suite_name: str = "bas-acc check",
+) -> Path:
+    """Write ``(result, seconds)`` pairs to ``out`` as one JUnit testsuite; return the path."""
+    from junitparser import Error, Failure, JUnitXml, TestCase, TestSuite
+
+    suite = TestSuite(suite_name)
+    for result, seconds in results:
+        case = TestCase(result.path, CLASSNAME, round(float(seconds), 3))
+        if isinstance(result, BadLog):
+            err = Error(result.message, "bad_input")
+            err.text = result.message
+            case.result = [err]
+        elif not result.passed:
+            fail = Failure(result.message(), "headway_violation")
+            fail.text = "\n".join(
+                f"{v.start_s:.3f}-{v.end_s:.3f} s: min h={v.min_h_m:.3f} m"
+                f" (D={v.D_m:.3f} m, v={v.v_mps:.3f} m/s at t={v.t_min_s:.3f} s)"
+                + (" open" if v.open else "")
+                + (" excused" if v.excused else "")
+                for v in result.violations
+            )
+            case.result = [fail]
+        suite.add_testcase(case)
+    suite.update_statistics()
+    xml = JUnitXml()
+    xml.add_testsuite(suite)
+    out = Path(out)
+    try:
+        xml.write(str(out), pretty=True)
+    except OSError as exc:
+        raise ConfigError(f"cannot write {out}: {exc}") from exc
+    return out
