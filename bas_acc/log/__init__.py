@@ -1,0 +1,21 @@
+"""MCAP logs of a run: the recorder (only writer), the reader (only parser) and the topics.
+
+``Recorder`` writes one run; ``read_log`` returns a :class:`Log` of per-topic
+numpy arrays. ``TOPICS`` is the field table both sides share.
+"""
+
+from bas_acc.log.reader import Log, read_log
+from bas_acc.log.recorder import Recorder
+from bas_acc.log.topics import EVENT_KINDS, SCENE_TOPIC, TOPICS
+
+__all__ = [
+    # writing
+    "Recorder",
+    # reading
+    "read_log",
+    "Log",
+    # the contract
+    "TOPICS",
+    "SCENE_TOPIC",
+    "EVENT_KINDS",
+]

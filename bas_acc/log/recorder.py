@@ -1,0 +1,348 @@
+"""The recorder: the only writer of a run's MCAP file.
+
+It keeps mcap's order (header, the ``run`` metadata, attachments, channels,
+integer-ns messages, summary) and is built for speed: messages are encoded by
+orjson straight from the step's floats (orjson writes NaN and ±Infinity as
+``null``, so every message is strict JSON) and written through foxglove-sdk's
+Rust MCAP writer, which measured about 2-3× faster than the pure-Python
+``mcap`` writer (see ``bench/loop_writer.py``). Chunks are closed and flushed
+at every whole second of simulated time, so a killed run loses at most about
+one second.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import mimetypes
+import os
+import platform
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, is_dataclass
+from enum import Enum
+from pathlib import Path
+from types import TracebackType
+from typing import BinaryIO
+
+import foxglove
+import orjson
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions, MCAPWriter
+from foxglove.messages import SceneUpdate
+
+import bas_acc
+from bas_acc.errors import ConfigError, LogError, check_positive
+from bas_acc.log.scene import encode_scene
+from bas_acc.log.topics import EVENT_KINDS, RUN_METADATA, SCENE_TOPIC, TOPICS, json_schema
+
+__all__ = [
+    "Recorder",
+    "writer_options",
+    "open_writer",
+    "FLUSH_INTERVAL_NS",
+    "DEFAULT_TAU_D",
+]
+
+FLUSH_INTERVAL_NS = 1_000_000_000  # close the chunk at every whole second of simulated time
+CHUNK_SIZE = 64 * 1024  # [bytes] upper bound between flushes (about 1.3 s at dt = 0.01)
+DEFAULT_TAU_D = 1.8  # [s] zone length factor when run_config has no "tau_d"
+
+_OPT = orjson.OPT_SERIALIZE_NUMPY
+_dumps = orjson.dumps
+
+
+def writer_options() -> MCAPWriteOptions:
+    """Options of every bas_acc MCAP file: small zstd-1 chunks, single-threaded, with CRCs.
+
+    zstd level 1 without worker threads measured fastest of the compressed
+    settings on two cores, at about a quarter of the uncompressed size.
+    """
+    return MCAPWriteOptions(
+        compression=MCAPCompression.Zstd,
+        compression_level=1,
+        compression_threads=0,
+        chunk_size=CHUNK_SIZE,
+    )
+
+
+def open_writer(target: str | os.PathLike[str] | BinaryIO, context: foxglove.Context) -> MCAPWriter:
+    """Open a foxglove-sdk MCAP writer on ``target`` bound to ``context`` (overwrites a file)."""
+    if isinstance(target, (str, os.PathLike)):
+        return foxglove.open_mcap(
+            Path(target), allow_overwrite=True, context=context, writer_options=writer_options()
+        )
+    return foxglove.open_mcap(target, context=context, writer_options=writer_options())
+
+
+def _jsonable(value: object) -> object:
+    """Convert what orjson cannot serialise: enums, sets, dataclasses; the rest by str()."""
+    if isinstance(value, Enum):
+        return value.value
+    if isinstance(value, (set, frozenset)):
+        return sorted(value, key=repr)
+    if is_dataclass(value) and not isinstance(value, type):
+        return asdict(value)
+    return str(value)
+
+
+def _dist_version(name: str) -> str:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _closed(_data: bytes, _log_time: int | None = None, _sink: int | None = None) -> None:
+    raise LogError("Recorder is not recording: call start() first (or it has finished)")
+
+
+class Recorder:
+    """Write one run to an MCAP file that opens in Foxglove.
+
+    ``path`` is a file path (overwritten) or a writable, seekable binary
+    stream, which :meth:`finish` leaves open. ``run_config`` is the resolved
+    configuration, written whole into the ``run`` metadata record; the files in
+    ``attachments`` are attached; ``/scene`` is written at ``scene_hz`` [Hz].
+    """
+
+    __slots__ = (
+        "path",
+        "run_config",
+        "attachments",
+        "scene_hz",
+        "tau_d",
+        "_config_json",
+        "_context",
+        "_writer",
+        "_ego",
+        "_lead",
+        "_gap",
+        "_bas",
+        "_control",
+        "_disturbance",
+        "_events",
+        "_scene",
+        "_scene_period_ns",
+        "_next_scene_ns",
+        "_next_flush_ns",
+        "_last_ns",
+        "_state",
+    )
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str] | BinaryIO,
+        run_config: Mapping[str, object],
+        attachments: Sequence[str | os.PathLike[str]] = (),
+        scene_hz: float = 10.0,
+    ) -> None:
+        self.path = path
+        self.run_config = run_config
+        self.scene_hz = check_positive("scene_hz", scene_hz)
+        tau = run_config.get("tau_d", DEFAULT_TAU_D)
+        self.tau_d = check_positive("run_config['tau_d']", tau)  # type: ignore[arg-type]
+        try:
+            self._config_json = _dumps(
+                run_config, default=_jsonable, option=_OPT | orjson.OPT_NON_STR_KEYS
+            ).decode()
+        except TypeError as exc:
+            raise ConfigError(f"run_config is not JSON-serialisable: {exc}") from exc
+        paths = [Path(a) for a in attachments]
+        names = [p.name for p in paths]
+        for p in paths:
+            if not p.is_file():
+                raise ConfigError(f"attachment {str(p)!r} is not a readable file")
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ConfigError(f"attachments must have distinct file names, got {duplicates}")
+        self.attachments = tuple(paths)
+        self._writer: MCAPWriter | None = None
+        self._state = "new"
+        self._bind(None)
+
+    # -- lifecycle -------------------------------------------------------------------------
+
+    def start(self) -> Recorder:
+        """Open the file; write the header, ``run`` metadata, attachments, then the channels."""
+        if self._state != "new":
+            raise LogError(f"Recorder for {self._name()} was already started")
+        self._context = foxglove.Context()
+        self._writer = open_writer(self.path, self._context)
+        self._state = "recording"
+        self._writer.write_metadata(RUN_METADATA, self._run_metadata())
+        for p in self.attachments:
+            media_type = mimetypes.guess_type(p.name)[0] or "application/octet-stream"
+            self._writer.attach(
+                log_time=0,
+                create_time=p.stat().st_mtime_ns,
+                name=p.name,
+                media_type=media_type,
+                data=p.read_bytes(),
+            )
+        self._bind(self._context)
+        self._scene_period_ns = round(1e9 / self.scene_hz)
+        self._next_scene_ns = -1
+        self._next_flush_ns = FLUSH_INTERVAL_NS
+        self._last_ns = 0
+        return self
+
+    def finish(self) -> None:
+        """Write the summary and close the file (a stream passed in stays open); idempotent."""
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            self._bind(None)
+            self._state = "finished"
+            writer.close()
+
+    def __enter__(self) -> Recorder:
+        if self._state == "new":
+            self.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if exc is not None and self._writer is not None:
+            detail = {"type": type(exc).__name__, "message": str(exc)}
+            self.event(self._last_ns / 1e9, "error", detail)
+        self.finish()
+
+    # -- writing ---------------------------------------------------------------------------
+
+    def record_step(
+        self,
+        t: float,
+        *,
+        ego_x: float,
+        ego_v: float,
+        ego_a: float,
+        ego_F: float,
+        lead_id: str | None,
+        lead_x: float | None,
+        lead_v: float | None,
+        lead_a: float | None,
+        D: float | None,
+        time_headway: float | None,
+        h: float | None,
+        z: float | None,
+        beta: float | None,
+        u: float,
+        F_cmd: float,
+        a_cmd: float,
+        saturated: bool,
+        d_actuator: float,
+        d_sensor_D: float,
+        d_sensor_v: float,
+    ) -> None:
+        """Write one control step at simulation time ``t`` [s] (SI units throughout).
+
+        ``/lead/state`` is written only when ``lead_id`` is not None and
+        ``/acc/gap`` only when ``D`` is not None; None and non-finite values
+        are written as ``null``.
+        """
+        ns = round(t * 1e9)
+        self._ego(_dumps({"t": t, "x": ego_x, "v": ego_v, "a": ego_a, "F": ego_F}, option=_OPT), ns)
+        if lead_id is not None:
+            self._lead(
+                _dumps({"t": t, "id": lead_id, "x": lead_x, "v": lead_v, "a": lead_a}, option=_OPT),
+                ns,
+            )
+        if D is not None:
+            self._gap(
+                _dumps({"t": t, "D": D, "time_headway": time_headway, "h": h}, option=_OPT), ns
+            )
+        self._bas(_dumps({"t": t, "z": z, "beta": beta}, option=_OPT), ns)
+        self._control(
+            _dumps(
+                {
+                    "t": t,
+                    "u": u,
+                    "F": F_cmd,
+                    "a_cmd": a_cmd,
+                    "saturated": True if saturated else False,
+                },
+                option=_OPT,
+            ),
+            ns,
+        )
+        self._disturbance(
+            _dumps(
+                {"t": t, "actuator": d_actuator, "sensor_D": d_sensor_D, "sensor_v": d_sensor_v},
+                option=_OPT,
+            ),
+            ns,
+        )
+        self._last_ns = ns
+        if ns >= self._next_scene_ns:
+            self._scene(
+                encode_scene(
+                    ns, ego_x, ego_v, lead_x if lead_id is not None else None, h, self.tau_d
+                ),
+                ns,
+            )
+            self._next_scene_ns = (ns // self._scene_period_ns + 1) * self._scene_period_ns
+        if ns >= self._next_flush_ns:
+            self._writer.flush()  # type: ignore[union-attr]
+            self._next_flush_ns = (ns // FLUSH_INTERVAL_NS + 1) * FLUSH_INTERVAL_NS
+
+    def event(self, t: float, kind: str, detail: Mapping[str, object] | None = None) -> None:
+        """Write an event at ``t`` [s]; ``error``, ``end`` and ``collision`` are flushed at once."""
+        if kind not in EVENT_KINDS:
+            raise LogError(f"event kind must be one of {sorted(EVENT_KINDS)}, got kind={kind!r}")
+        if not math.isfinite(t):
+            raise LogError(f"event time must be finite, got t={t!r}")
+        ns = round(t * 1e9)
+        message = {"t": t, "kind": kind, "detail": dict(detail or {})}
+        self._events(_dumps(message, default=_jsonable, option=_OPT | orjson.OPT_NON_STR_KEYS), ns)
+        if kind in ("error", "end", "collision") and self._writer is not None:
+            self._writer.flush()
+
+    # -- internals -------------------------------------------------------------------------
+
+    def _bind(self, context: foxglove.Context | None) -> None:
+        """Create the channels on ``context`` and bind their log functions (None: unbind)."""
+        if context is None:
+            self._ego = self._lead = self._gap = self._bas = _closed
+            self._control = self._disturbance = self._events = self._scene = _closed
+            return
+        logs = {}
+        for name, topic in TOPICS.items():
+            schema = foxglove.Schema(
+                name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
+            )
+            channel = foxglove.Channel(
+                name, schema=schema, message_encoding="json", context=context
+            )
+            logs[name] = channel.base.log
+        self._ego = logs["/ego/state"]
+        self._lead = logs["/lead/state"]
+        self._gap = logs["/acc/gap"]
+        self._bas = logs["/acc/bas"]
+        self._control = logs["/acc/control"]
+        self._disturbance = logs["/disturbance"]
+        self._events = logs["/events"]
+        self._scene = foxglove.Channel(
+            SCENE_TOPIC,
+            schema=SceneUpdate.get_schema(),
+            message_encoding="protobuf",
+            context=context,
+        ).base.log
+
+    def _run_metadata(self) -> dict[str, str]:
+        return {
+            "config": self._config_json,
+            "bas_acc_version": bas_acc.__version__,
+            "python": sys.version.split()[0],
+            "platform": platform.platform(),
+            "mcap": _dist_version("mcap"),
+            "foxglove_sdk": _dist_version("foxglove-sdk"),
+            "orjson": _dist_version("orjson"),
+            "numpy": _dist_version("numpy"),
+            "scene_hz": repr(self.scene_hz),
+        }
+
+    def _name(self) -> str:
+        return str(self.path) if isinstance(self.path, (str, os.PathLike)) else "<stream>"

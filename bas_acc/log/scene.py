@@ -1,0 +1,149 @@
+"""The ``/scene`` topic: a Foxglove SceneUpdate of the road for the 3D panel.
+
+Both vehicles are boxes in the frame ``road`` (x along the follower's road,
+z up). In front of the follower lies the safe-distance zone ``τ_d·v_f``,
+coloured by the safety margin ``h``: green when the gap exceeds twice the
+zone, through yellow, to red when the lead is inside the zone (``h <= 0``).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+__all__ = ["FRAME_ID", "VEHICLE_LENGTH", "encode_scene", "zone_color"]
+
+FRAME_ID = "road"
+VEHICLE_LENGTH = 4.5  # [m]
+VEHICLE_WIDTH = 1.8  # [m]
+VEHICLE_HEIGHT = 1.5  # [m]
+ZONE_WIDTH = 3.5  # [m] one lane
+ZONE_HEIGHT = 0.05  # [m] a flat carpet on the road
+
+ZONE_ALPHA = 0.45
+
+
+def zone_color(h: float | None, zone_length: float) -> tuple[float, float, float]:
+    """RGB of the zone: green for ``h >= zone_length``, red for ``h <= 0``; grey if unknown.
+
+    ``h`` is the safety margin [m]; ``None`` (no lead) is green, NaN grey.
+    """
+    if h is None:
+        return (0.0, 1.0, 0.0)
+    if not math.isfinite(h):
+        return (0.5, 0.5, 0.5) if math.isnan(h) else ((0.0, 1.0, 0.0) if h > 0 else (1.0, 0.0, 0.0))
+    s = min(max(h / max(zone_length, 1.0), 0.0), 1.0)
+    return (min(1.0, 2.0 * (1.0 - s)), min(1.0, 2.0 * s), 0.0)
+
+
+_pack_double = struct.Struct("<d").pack
+_D1, _D2, _D3, _D4 = b"\x09", b"\x11", b"\x19", b"\x21"  # double fields 1-4 (wire type 1)
+_LD = [bytes((tag << 3 | 2,)) for tag in range(16)]  # length-delimited field keys
+_LEN = [bytes((n,)) for n in range(128)]  # one-byte varints
+
+
+def _varint(n: int) -> bytes:
+    if n < 128:
+        return _LEN[n]
+    out = bytearray()
+    while n > 0x7F:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def _field(tag: int, payload: bytes) -> bytes:
+    """A length-delimited field (sub-message or string)."""
+    n = len(payload)
+    return _LD[tag] + (_LEN[n] if n < 128 else _varint(n)) + payload
+
+
+def _vector3(x: float, y: float, z: float) -> bytes:
+    """Vector3 fields; zero doubles are the proto3 default and left out, as encoders do."""
+    return (
+        (_D1 + _pack_double(x) if x else b"")
+        + (_D2 + _pack_double(y) if y else b"")
+        + (_D3 + _pack_double(z) if z else b"")
+    )
+
+
+def _color(r: float, g: float, b: float, a: float) -> bytes:
+    return _vector3(r, g, b) + (_D4 + _pack_double(a) if a else b"")
+
+
+_ORIENTATION = _field(2, _D4 + _pack_double(1.0))  # Pose.orientation: identity quaternion
+_VEHICLE_SIZE = _field(2, _vector3(VEHICLE_LENGTH, VEHICLE_WIDTH, VEHICLE_HEIGHT))
+_EGO_COLOR = _field(3, _color(0.13, 0.45, 0.95, 1.0))
+_LEAD_COLOR = _field(3, _color(0.6, 0.6, 0.6, 1.0))
+_FRAME = _field(2, FRAME_ID.encode())
+_EGO_ID, _LEAD_ID, _ZONE_ID = (_field(3, name.encode()) for name in ("ego", "lead", "safe_zone"))
+
+
+def _entity(
+    timestamp: bytes, entity_id: bytes, x: float, z: float, size: bytes, color: bytes
+) -> bytes:
+    """SceneEntity{timestamp, frame_id, id, cubes=[CubePrimitive{pose, size, color}]}, encoded."""
+    pose = _field(1, _field(1, _vector3(x, 0.0, z)) + _ORIENTATION)
+    return _field(2, timestamp + _FRAME + entity_id + _field(8, pose + size + color))
+
+
+def _finite(x: float | None) -> bool:
+    return x is not None and math.isfinite(x)
+
+
+def encode_scene(
+    t_ns: int,
+    ego_x: float,
+    ego_v: float,
+    lead_x: float | None,
+    h: float | None,
+    tau_d: float,
+) -> bytes:
+    """Encode the ``foxglove.SceneUpdate`` at log time ``t_ns`` [ns] as protobuf bytes.
+
+    Entities: ``ego`` (box behind its front bumper ``ego_x`` [m]), ``safe_zone``
+    (``tau_d·ego_v`` long, coloured by ``h`` [m]) and ``lead`` (box ahead of its
+    rear bumper ``lead_x`` [m]), which is deleted while there is no lead.
+    Non-finite positions leave that entity out. Encoded by hand, field by field
+    as protobuf's own encoders do (about 4× faster than building the SDK's
+    message objects); ``tests/log`` checks it byte for byte against the SDK.
+    """
+    sec, nsec = divmod(t_ns, 1_000_000_000)
+    stamp = b"" if sec == 0 else b"\x08" + _varint(sec)
+    if nsec:
+        stamp += b"\x10" + _varint(nsec)
+    timestamp = _field(1, stamp)
+    out = b""
+    if _finite(lead_x):
+        lead = _entity(
+            timestamp,
+            _LEAD_ID,
+            lead_x + 0.5 * VEHICLE_LENGTH,
+            0.5 * VEHICLE_HEIGHT,
+            _VEHICLE_SIZE,
+            _LEAD_COLOR,
+        )  # type: ignore[operator]
+    else:
+        out = _field(1, timestamp + b"\x1a\x04lead")  # SceneEntityDeletion{timestamp, id}
+        lead = b""
+    if _finite(ego_x):
+        zone = tau_d * ego_v if _finite(ego_v) and ego_v > 0.0 else 0.0
+        r, g, b = zone_color(h, zone)
+        out += _entity(
+            timestamp,
+            _EGO_ID,
+            ego_x - 0.5 * VEHICLE_LENGTH,
+            0.5 * VEHICLE_HEIGHT,
+            _VEHICLE_SIZE,
+            _EGO_COLOR,
+        )
+        out += _entity(
+            timestamp,
+            _ZONE_ID,
+            ego_x + 0.5 * zone,
+            0.5 * ZONE_HEIGHT,
+            _field(2, _vector3(zone, ZONE_WIDTH, ZONE_HEIGHT)),
+            _field(3, _color(r, g, b, ZONE_ALPHA)),
+        )
+    return out + lead

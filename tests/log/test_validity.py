@@ -1,0 +1,89 @@
+"""Recorded files are valid MCAP for the official mcap reader, with schemas Foxglove can plot."""
+
+import json
+import math
+
+import pytest
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+
+from bas_acc.log import SCENE_TOPIC, TOPICS, Recorder
+
+N = 250
+
+JSON_TYPES = {"number": (int, float), "boolean": (bool,), "string": (str,), "object": (dict,)}
+
+
+@pytest.fixture(scope="module")
+def path(tmp_path_factory):
+    p = tmp_path_factory.mktemp("valid") / "run.mcap"
+    attachment = p.with_name("scenario.rou.xml")
+    attachment.write_text("<routes/>")
+    with Recorder(p, {"tau_d": 1.8}, attachments=[attachment]) as rec:
+        for i in range(N):
+            t = i * 0.01
+            rec.record_step(
+                t,
+                ego_x=18.0 * t, ego_v=18.0, ego_a=0.0, ego_F=200.0,
+                lead_id="lead" if i < 200 else None,
+                lead_x=150.0 + 10 * t, lead_v=10.0, lead_a=0.0,
+                D=150.0 - 8 * t, time_headway=(150.0 - 8 * t) / 18.0, h=150.0 - 8 * t - 32.4,
+                z=None if i % 2 else 0.01, beta=0.02,
+                u=0.0, F_cmd=200.0, a_cmd=0.0, saturated=bool(i % 3),
+                d_actuator=0.0, d_sensor_D=math.nan, d_sensor_v=0.0,
+            )  # fmt: skip
+        rec.event(1.0, "lead_changed", {"from": "lead", "to": None})
+    return p
+
+
+def test_official_reader_with_summary_and_crcs(path):
+    with path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        messages = list(reader.iter_messages())
+        assert summary.statistics.message_count == len(messages)
+        assert len(summary.chunk_indexes) >= 1
+        assert {c.topic for c in summary.channels.values()} == set(TOPICS) | {SCENE_TOPIC}
+        assert [m.name for m in reader.iter_metadata()] == ["run"]
+        assert [a.name for a in reader.iter_attachments()] == ["scenario.rou.xml"]
+    times = [m.log_time for _, _, m in messages]
+    assert times == sorted(times)
+
+
+def test_data_section_crc_validates_in_a_full_stream_pass(path):
+    with path.open("rb") as f:
+        kinds = [type(r).__name__ for r in StreamReader(f, validate_crcs=True).records]
+    assert kinds[0] == "Header" and kinds[-1] == "Footer" and "DataEnd" in kinds
+
+
+def test_every_json_message_matches_its_json_schema(path):
+    with path.open("rb") as f:
+        seen = set()
+        for schema, channel, message in make_reader(f).iter_messages():
+            if channel.topic == SCENE_TOPIC:
+                assert channel.message_encoding == "protobuf"
+                assert schema.name == "foxglove.SceneUpdate" and schema.encoding == "protobuf"
+                continue
+            assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+            js = json.loads(schema.data)
+            assert js["type"] == "object" and js["title"] == TOPICS[channel.topic].schema_name
+            body = json.loads(message.data, parse_constant=_reject)
+            assert list(body) == [f.name for f in TOPICS[channel.topic].fields]
+            assert message.log_time == round(body["t"] * 1e9)
+            for name, value in body.items():
+                allowed = js["properties"][name]["type"]
+                allowed = allowed if isinstance(allowed, list) else [allowed]
+                ok = (value is None and "null" in allowed) or any(
+                    isinstance(value, JSON_TYPES[a])
+                    and not (a == "number" and isinstance(value, bool))
+                    for a in allowed
+                    if a != "null"
+                )
+                assert ok, (channel.topic, name, value, allowed)
+            seen.add(channel.topic)
+    assert seen == set(TOPICS)
+
+
+def _reject(name):
+    raise AssertionError(f"non-standard JSON constant {name}")
