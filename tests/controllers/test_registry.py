@@ -1,0 +1,105 @@
+"""make_controller, the Controller protocol, and the BaS integrator on its own."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bas_acc.controllers import (
+    CBFQP,
+    CONTROLLER_NAMES,
+    IDM,
+    PID,
+    PIDB,
+    Controller,
+    Observation,
+    make_controller,
+)
+from bas_acc.controllers._common import integrate_reciprocal_barrier
+from bas_acc.errors import ConfigError
+from bas_acc.vehicle import resistance
+
+
+@pytest.mark.parametrize(
+    ("name", "cls"), [("pidb", PIDB), ("pid", PID), ("cbf-qp", CBFQP), ("idm", IDM)]
+)
+def test_make_controller_builds_each(name, cls):
+    c = make_controller(name)
+    assert isinstance(c, cls)
+    assert isinstance(c, Controller)
+    assert c.name == name
+    obs = Observation(t=0.0, v_f=18.0, a_f=0.0, F=resistance(18.0), D=150.0, v_l=10.0, a_l=0.0)
+    c.reset(obs)
+    cmd = c.step(obs, 0.01)
+    assert all(math.isfinite(x) for x in (cmd.u, cmd.F, cmd.a_cmd))
+    state = c.internal_state()
+    assert "z" in state and "beta" in state
+
+
+def test_make_controller_passes_options():
+    c = make_controller("pidb", gains="K1", tau_d=2.0, barrier_mode="computed")
+    assert c.gains == (50000.0, 5.0, 50000.0, 50000.0)
+    assert c.tau_d == 2.0
+
+
+def test_names_match_the_command_line():
+    assert CONTROLLER_NAMES == ("pidb", "pid", "cbf-qp", "idm", "sumo-acc")
+
+
+def test_unknown_controller_is_a_clear_error():
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(
+            "controller must be one of pidb, pid, cbf-qp, idm, sumo-acc, got controller='x'"
+        ),
+    ):
+        make_controller("x")
+
+
+def test_sumo_acc_needs_the_sumo_world():
+    with pytest.raises(ConfigError, match=re.escape("needs --world sumo")):
+        make_controller("sumo-acc")
+
+
+def test_unknown_option_is_a_clear_error():
+    with pytest.raises(ConfigError, match=re.escape("bad option for controller='pid'")):
+        make_controller("pid", tau_d=1.8)
+
+
+# ---------------------------------------------------------------- the integrator
+@settings(max_examples=200, deadline=None)
+@given(
+    h0=st.floats(0.5, 500.0),
+    hd0=st.floats(-20.0, 20.0),
+    hd1=st.floats(-20.0, 20.0),
+    gamma=st.floats(0.05, 20.0),
+)
+def test_reciprocal_bas_follows_the_barrier(h0, hd0, hd1, gamma):
+    """y = h solves the interpolated BaS ODE, so starting on it, RK4 stays on it."""
+    dt = 0.01
+    h1 = h0 + 0.5 * dt * (hd0 + hd1)
+    y1 = integrate_reciprocal_barrier(h0, h0, h1, hd0, hd1, dt, gamma)
+    assert y1 == pytest.approx(h1, rel=1e-5)  # one RK4 step; errors decay at rate γ
+
+
+def test_reciprocal_bas_converges_from_a_wrong_start_at_rate_gamma():
+    """Off the barrier, with h constant: ẏ = γ y (1 − y/h), a logistic; closed form below."""
+    h, gamma, y0, T = 2.0, 1.0, 1.0, 1.0
+    y = y0
+    for _ in range(100):
+        y = integrate_reciprocal_barrier(y, h, h, 0.0, 0.0, T / 100, gamma)
+    exact = h / (1.0 + (h / y0 - 1.0) * math.exp(-gamma * T))
+    assert y == pytest.approx(exact, rel=1e-9)
+
+
+def test_reciprocal_bas_substeps_when_stiff():
+    """y far above a tiny h is stiff (Jacobian −γ(2y/h − 1)); sub-steps keep it stable."""
+    h, gamma = 0.01, 1.0
+    y = integrate_reciprocal_barrier(10.0, h, h, 0.0, 0.0, 0.01, gamma)
+    # logistic closed form
+    exact = h / (1.0 + (h / 10.0 - 1.0) * math.exp(-gamma * 0.01))
+    assert y == pytest.approx(exact, rel=1e-4)
