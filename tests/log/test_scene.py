@@ -207,14 +207,17 @@ def sdk_scene(t_ns, ego_x, ego_v, lead_x, h, tau):
 
     zone = tau * ego_v if ego_v > 0 else 0.0
     r, g, b = zone_color(h, zone)
+    car = Vector3(x=4.5, y=1.8, z=1.5)
     entities = [
-        entity("ego", ego_x - 2.25, 0.75, Vector3(x=4.5, y=1.8, z=1.5), Color(r=0.13, g=0.45, b=0.95, a=1.0)),
-        entity("safe_zone", ego_x + zone / 2, 0.025, Vector3(x=zone, y=3.5, z=0.05), Color(r=r, g=g, b=b, a=0.45)),
+        entity("ego", ego_x - 2.25, 0.75, car, Color(r=0.13, g=0.45, b=0.95, a=1.0)),
+        entity(
+            "safe_zone", ego_x + zone / 2, 0.025, Vector3(x=zone, y=3.5, z=0.05),
+            Color(r=r, g=g, b=b, a=0.45),
+        ),
     ]  # fmt: skip
     deletions = None
     if lead_x is not None and math.isfinite(lead_x):
-        lead_box = entity("lead", lead_x + 2.25, 0.75, Vector3(x=4.5, y=1.8, z=1.5), Color(r=0.6, g=0.6, b=0.6, a=1.0))  # fmt: skip
-        entities.append(lead_box)
+        entities.append(entity("lead", lead_x + 2.25, 0.75, car, Color(r=0.6, g=0.6, b=0.6, a=1.0)))
     else:
         deletions = [SceneEntityDeletion(timestamp=ts, id="lead")]
     return SceneUpdate(deletions=deletions, entities=entities)
