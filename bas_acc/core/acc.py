@@ -167,9 +167,7 @@ def parse_gains(text: str) -> Gains:
         return GAIN_PRESETS[key.upper()]
     parts = [p.strip() for p in key.split(",")]
     if len(parts) != 4:
-        raise ConfigError(
-            f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}"
-        )
+        raise ConfigError(f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}")
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
@@ -242,13 +240,15 @@ def acc_embedded_system(
     M, f1, f2 = params.M, params.f1, params.f2
 
     def f(x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.array([
-            a_l,
-            x[4],
-            x[0] - x[1],
-            x[1] - v_d,
-            (u[0] - f1 * x[4] - c * f2 * x[1] * x[4]) / M,
-        ])
+        return np.array(
+            [
+                a_l,
+                x[4],
+                x[0] - x[1],
+                x[1] - v_d,
+                (u[0] - f1 * x[4] - c * f2 * x[1] * x[4]) / M,
+            ]
+        )
 
     def f_jac(x: NDArray[np.float64], u: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
         A = np.zeros((5, 5))

@@ -260,8 +260,10 @@ def place(
                 )
             M = (G - K[:, bas]) @ np.linalg.inv(Wb)
             K = K + M @ W
-    if bas and np.any(np.all(K[:, bas] == 0.0, axis=0)) and not (
-        bas_gain is not None and not isinstance(bas_gain, str)
+    if (
+        bas
+        and np.any(np.all(K[:, bas] == 0.0, axis=0))
+        and not (bas_gain is not None and not isinstance(bas_gain, str))
     ):
         warnings.warn(
             f"pole placement returned a zero BaS gain for states {bas}: the barrier state "

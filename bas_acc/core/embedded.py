@@ -44,7 +44,12 @@ __all__ = ["SafetyEmbeddedSystem", "SimulationResult", "BarrierStateMode"]
 Vector = NDArray[np.float64]
 Controller = Callable[[float, Vector], ArrayLike]
 _SOLVERS = {
-    "RK45": RK45, "RK23": RK23, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA
+    "RK45": RK45,
+    "RK23": RK23,
+    "DOP853": DOP853,
+    "Radau": Radau,
+    "BDF": BDF,
+    "LSODA": LSODA,
 }
 
 
@@ -161,7 +166,7 @@ class SafetyEmbeddedSystem:
             )
         h0 = np.atleast_1d(np.asarray(self.h(x_eq), dtype=np.float64))
         q = h0.shape[0]
-        if isinstance(self.barrier, Sequence):
+        if isinstance(self.barrier, Sequence) and not isinstance(self.barrier, str):
             if len(self.barrier) != q:
                 raise ConfigError(
                     f"barrier must be one operator or one per constraint, got "
@@ -173,8 +178,11 @@ class SafetyEmbeddedSystem:
         for op in ops:
             if not isinstance(op, BarrierOperator):
                 raise ConfigError(f"barrier must implement BarrierOperator, got {op!r}")
-        gam = np.broadcast_to(np.asarray(self.gamma, dtype=np.float64), (q,)).copy() \
-            if np.ndim(self.gamma) == 0 else np.asarray(self.gamma, dtype=np.float64)
+        gam = (
+            np.broadcast_to(np.asarray(self.gamma, dtype=np.float64), (q,)).copy()
+            if np.ndim(self.gamma) == 0
+            else np.asarray(self.gamma, dtype=np.float64)
+        )
         if gam.shape != (q,):
             raise ConfigError(
                 f"gamma must be a scalar or one value per constraint, got {len(gam)} "
@@ -442,8 +450,10 @@ class SafetyEmbeddedSystem:
         def rhs(t: float, y: Vector) -> Vector:
             xb = full(y)
             u = np.atleast_1d(np.asarray(controller(t, xb), dtype=np.float64))
-            dy = self.f_bar(xb, u) if mode is BarrierStateMode.INTEGRATED else np.asarray(
-                self.f(xb[:n], u), dtype=np.float64
+            dy = (
+                self.f_bar(xb, u)
+                if mode is BarrierStateMode.INTEGRATED
+                else np.asarray(self.f(xb[:n], u), dtype=np.float64)
             )
             if not (np.all(np.isfinite(dy)) and np.all(np.isfinite(y))) and not first_bad:
                 first_bad.append(t)
@@ -453,9 +463,7 @@ class SafetyEmbeddedSystem:
             return dy
 
         if method not in _SOLVERS:
-            raise ConfigError(
-                f"method must be one of {sorted(_SOLVERS)}, got method={method!r}"
-            )
+            raise ConfigError(f"method must be one of {sorted(_SOLVERS)}, got method={method!r}")
         grid = None if t_eval is None else np.sort(np.asarray(t_eval, dtype=np.float64))
         solver = _SOLVERS[method](
             rhs, 0.0, y0, float(t_final), max_step=max_step, rtol=rtol, atol=atol
@@ -471,7 +479,8 @@ class SafetyEmbeddedSystem:
                 k_grid += 1
         status, reason = "", ""
         while not status:
-            message = solver.step()
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                message = solver.step()
             t_old, t_new, y_new = float(solver.t_old or 0.0), float(solver.t), solver.y.copy()
             if solver.status == "failed":
                 if len(first_bad) == 2:
@@ -490,7 +499,8 @@ class SafetyEmbeddedSystem:
                 break
             dense = solver.dense_output()
             t_stop = None
-            h_new = self.safety(y_new[:n])
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                h_new = self.safety(y_new[:n])
             if np.any(h_new <= 0):
                 i = int(np.argmin(h_new))
                 t_stop = t_new
@@ -522,12 +532,17 @@ class SafetyEmbeddedSystem:
                     ys_list.append(dense(t_stop))
         t_arr = np.asarray(ts, dtype=np.float64)
         y_arr = np.array(ys_list).reshape(t_arr.size, -1)
-        ys = np.array([full(y_arr[k]) for k in range(t_arr.size)]).reshape(t_arr.size, n + q)
-        us = np.array(
-            [np.atleast_1d(np.asarray(controller(t_arr[k], ys[k]), dtype=np.float64))
-             for k in range(t_arr.size)]
-        ).reshape(t_arr.size, -1)
-        hs = np.array([self.safety(ys[k, :n]) for k in range(t_arr.size)]).reshape(t_arr.size, q)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ys = np.array([full(y_arr[k]) for k in range(t_arr.size)]).reshape(t_arr.size, n + q)
+            us = np.array(
+                [
+                    np.atleast_1d(np.asarray(controller(t_arr[k], ys[k]), dtype=np.float64))
+                    for k in range(t_arr.size)
+                ]
+            ).reshape(t_arr.size, -1)
+            hs = np.array([self.safety(ys[k, :n]) for k in range(t_arr.size)]).reshape(
+                t_arr.size, q
+            )
         return SimulationResult(
             t=t_arr, x=ys[:, :n], z=ys[:, n:], u=us, h=hs, status=status, reason=reason
         )

@@ -79,10 +79,12 @@ def input_constrained_system(
         return np.concatenate([np.asarray(f(xt[:n], xt[n:]), dtype=np.float64), v])
 
     def h_aug(xt: Vector) -> Vector:
-        return np.concatenate([
-            np.atleast_1d(np.asarray(g(xt[n:]), dtype=np.float64)),
-            np.atleast_1d(np.asarray(h(xt[:n]), dtype=np.float64)),
-        ])
+        return np.concatenate(
+            [
+                np.atleast_1d(np.asarray(g(xt[n:]), dtype=np.float64)),
+                np.atleast_1d(np.asarray(h(xt[:n]), dtype=np.float64)),
+            ]
+        )
 
     f_jac_aug = None
     h_grad_aug = None
