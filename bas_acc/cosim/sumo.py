@@ -1,0 +1,603 @@
+"""A :class:`~bas_acc.cosim.world.World` backed by SUMO through libsumo.
+
+SUMO drives the lead and the traffic; the follower ("ego") is a SUMO vehicle.
+With ``ego_model="external"`` the co-simulation loop integrates the follower and
+:meth:`SumoWorld.apply` sets ego's speed for the next SUMO step (speed mode 0:
+SUMO's safety checks, acceleration and speed limits off), so after
+:meth:`SumoWorld.step` ego's speed is exactly the commanded one and, with SUMO's
+default Euler update, its position advanced by ``v·dt``. With
+``ego_model="sumo"`` ego is switched to a SUMO car-following type of the
+scenario's routes (``ego_acc``: SUMO's ACC model, ``ego_idm``: IDM) and
+``apply(None)`` leaves it to SUMO.
+
+This is the only module that talks to libsumo. It imports libsumo lazily,
+maps "no leader" to ``None``, adds ego's minGap back to SUMO's leader gap
+(``vehicle.getLeader`` excludes it) and reports collisions from
+``simulation.getCollisions`` (``--collision.action warn``,
+``--collision.mingap-factor 0``: only bumpers touching count, not a gap below
+minGap, which is SUMO's default). libsumo holds one simulation per process:
+a second world started while one is open raises :class:`WorldFatalError`;
+after ``close()`` another may start.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import enum
+import math
+import re
+import shutil
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+from typing import Any, ClassVar
+
+from bas_acc.cosim.scenarios import Scenario, scenario_for_config, sumocfg_inputs
+from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
+from bas_acc.errors import ConfigError, WorldError, WorldFatalError, check_positive
+from bas_acc.vehicle import FollowerState
+
+__all__ = ["EgoModel", "SumoWorld", "RouteInfo", "read_routes", "sumo_binary"]
+
+_INF = math.inf
+_MSG_RE = re.compile(r"^(Warning|Error): (.*)$")
+_TIME_RE = re.compile(r"time=(-?[0-9]+(?:\.[0-9]+)?)")
+
+
+def _plain_frozen(cls: type) -> bool:
+    """Whether ``cls`` is a frozen dataclass whose ``__init__`` only stores its fields."""
+    params = getattr(cls, "__dataclass_params__", None)
+    return (
+        params is not None
+        and params.frozen
+        and not hasattr(cls, "__post_init__")
+        and not hasattr(cls, "__slots__")
+        and all(f.init for f in dataclasses.fields(cls))
+    )
+
+
+if _plain_frozen(WorldSnapshot) and _plain_frozen(LeadSnapshot):
+    # A frozen dataclass's __init__ stores each field with object.__setattr__ (~0.9 µs for
+    # the two snapshots, about a quarter of a bare SUMO step); filling __dict__ directly
+    # makes the same objects (equal, same repr) at the per-step rate.
+    _new = object.__new__
+
+    def _snapshot(
+        t: float,
+        ego_x: float,
+        ego_v: float,
+        ego_a: float,
+        lead: LeadSnapshot | None,
+        D: float | None,
+        ended: str | None,
+    ) -> WorldSnapshot:
+        snap = _new(WorldSnapshot)
+        snap.__dict__.update(
+            t=t, ego_x=ego_x, ego_v=ego_v, ego_a=ego_a, lead=lead, D=D, ended=ended
+        )
+        return snap
+
+    def _lead_snapshot(lid: str, x: float, v: float, a: float) -> LeadSnapshot:
+        lead = _new(LeadSnapshot)
+        lead.__dict__.update(id=lid, x=x, v=v, a=a)
+        return lead
+
+else:  # pragma: no cover - the snapshot classes changed: use their constructors
+    _snapshot = WorldSnapshot  # type: ignore[assignment]
+    _lead_snapshot = LeadSnapshot  # type: ignore[assignment]
+
+
+class EgoModel(enum.StrEnum):
+    """Who drives ego: the co-simulation loop (``external``) or SUMO's own model (``sumo``)."""
+
+    EXTERNAL = "external"
+    SUMO = "sumo"
+
+
+def _libsumo() -> ModuleType:
+    """Import libsumo; its import-time notices (e.g. a pyarrow version note) go to stderr."""
+    mod = sys.modules.get("libsumo")
+    if mod is not None:
+        return mod
+    with contextlib.redirect_stdout(sys.stderr):
+        import libsumo
+    return libsumo
+
+
+def sumo_binary(name: str = "sumo") -> Path:
+    """Path of an executable (``sumo``, ``netconvert``, ``netgenerate``) of the installed SUMO."""
+    import sumo
+
+    return Path(sumo.SUMO_HOME) / "bin" / name
+
+
+class RouteInfo:
+    """Vehicle ids, their depart times [s] and vType ids declared in a scenario's route files."""
+
+    def __init__(
+        self, vehicles: dict[str, float | None], flows: list[str], vtypes: set[str]
+    ) -> None:
+        self.vehicles = vehicles  # id -> depart [s] (None if not a number, e.g. "triggered")
+        self.flows = flows
+        self.vtypes = vtypes
+
+
+def read_routes(files: Sequence[Path]) -> RouteInfo:
+    """Parse route/additional files for vehicles (``vehicle``, ``trip``), flows and vTypes."""
+    vehicles: dict[str, float | None] = {}
+    flows: list[str] = []
+    vtypes: set[str] = set()
+    for path in files:
+        try:
+            root = ET.parse(path).getroot()
+        except (OSError, ET.ParseError) as exc:
+            raise ConfigError(f"cannot read route file {path}: {exc}") from None
+        for el in root.iter():
+            vid = el.get("id")
+            if vid is None:
+                continue
+            if el.tag in ("vehicle", "trip"):
+                try:
+                    vehicles[vid] = float(el.get("depart", "0"))
+                except ValueError:
+                    vehicles[vid] = None
+            elif el.tag == "flow":
+                flows.append(vid)
+            elif el.tag == "vType":
+                vtypes.add(vid)
+    return RouteInfo(vehicles, flows, vtypes)
+
+
+def _sumocfg_begin(sumocfg: Path) -> float:
+    try:
+        root = ET.parse(sumocfg).getroot()
+    except (OSError, ET.ParseError):
+        return 0.0
+    node = next(root.iter("begin"), None)
+    try:
+        return float(node.get("value", "0")) if node is not None else 0.0
+    except ValueError:
+        return 0.0
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+class SumoWorld:
+    """SUMO (libsumo) world: lead and traffic from a ``.sumocfg``, ego commanded each step.
+
+    Parameters
+    ----------
+    config_path
+        The ``.sumocfg``. Its folder's ``scenario.toml`` (if it names this config)
+        supplies the scripted lead, whether collisions end the run and whether ego
+        may change lanes, unless ``scenario`` is given.
+    ego_id
+        Ego's vehicle id in the routes (default: the scenario's, else ``"ego"``).
+    dt
+        Control period and SUMO step length [s].
+    seed
+        SUMO ``--seed`` (``None``: SUMO's fixed default seed, so still deterministic).
+    extra_args
+        More SUMO command-line arguments, appended last.
+    ego_model
+        ``"external"``: the loop commands ego's speed; ``"sumo"``: SUMO drives ego with
+        vType ``ego_type`` (default ``"ego_acc"``, SUMO's ACC model; ``"ego_idm"``: IDM).
+    ego_type
+        vType to switch ego to after it departs (must be in the routes).
+    leader_range
+        Look-ahead for ``vehicle.getLeader`` [m] (SUMO also scans the rest of ego's lane).
+    depart_timeout
+        How long after its listed depart time ego may wait for insertion [s].
+    """
+
+    _open: ClassVar[SumoWorld | None] = None
+
+    def __init__(
+        self,
+        config_path: Path | str,
+        *,
+        ego_id: str | None = None,
+        dt: float = 0.01,
+        seed: int | None = None,
+        extra_args: Sequence[str] = (),
+        ego_model: EgoModel | str = EgoModel.EXTERNAL,
+        ego_type: str | None = None,
+        scenario: Scenario | None = None,
+        leader_range: float = 1000.0,
+        depart_timeout: float = 60.0,
+    ) -> None:
+        path = Path(config_path)
+        if not path.is_file():
+            raise ConfigError(f"SUMO config not found: {path}")
+        self.config_path = path.resolve()
+        self.dt = check_positive("dt", dt)
+        self.leader_range = check_positive("leader_range", leader_range)
+        self.depart_timeout = check_positive("depart_timeout", depart_timeout)
+        try:
+            self.ego_model = EgoModel(ego_model)
+        except ValueError:
+            raise ConfigError(
+                f"ego_model must be 'external' or 'sumo', got ego_model={ego_model!r}"
+            ) from None
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise ConfigError(f"seed must be an integer >= 0, got seed={seed!r}")
+        self.seed = seed
+        self.extra_args = tuple(str(a) for a in extra_args)
+        self.scenario = scenario if scenario is not None else scenario_for_config(self.config_path)
+        default_ego = self.scenario.ego_id if self.scenario is not None else "ego"
+        self.ego_id = ego_id if ego_id is not None else default_ego
+        self.begin = _sumocfg_begin(self.config_path)
+
+        route_files = sumocfg_inputs(self.config_path, kinds=("route-files", "additional-files"))
+        routes = read_routes(route_files)
+        if self.ego_id not in routes.vehicles:
+            names = sorted(routes.vehicles)
+            shown = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
+            flows = f"; flows: {', '.join(routes.flows)}" if routes.flows else ""
+            raise ConfigError(
+                f"ego {self.ego_id!r} is not in the routes of {self.config_path.name} "
+                f"(vehicles: {shown or 'none'}{flows})"
+            )
+        listed = routes.vehicles[self.ego_id]
+        self.ego_depart = listed if listed is not None else self.begin
+        if ego_type is None and self.ego_model is EgoModel.SUMO:
+            ego_type = "ego_acc"
+        if ego_type is not None and ego_type not in routes.vtypes:
+            raise ConfigError(
+                f"ego_type {ego_type!r} is not a vType in the routes of {self.config_path.name} "
+                f"(vTypes: {', '.join(sorted(routes.vtypes))})"
+            )
+        self.ego_type = ego_type
+
+        sc = self.scenario
+        self.lead_id = sc.lead_id if sc is not None else None
+        self._profile = sc.lead_profile if sc is not None else ()
+        self.collision_ends = sc.collision_ends if sc is not None else True
+        self.ego_lane_change = sc.ego_lane_change if sc is not None else False
+
+        self._ls: Any = None
+        self._logdir: Path | None = None
+        self._log: Any = None
+        self._snap: WorldSnapshot | None = None
+        self.ego_length = math.nan  # [m], known after reset
+        self.ego_min_gap = math.nan  # [m], known after reset
+        self.messages: list[WorldEvent] = []  # every SUMO warning/error read so far
+        self.warning_count = 0
+        self._seen_collisions: set[tuple[str, str]] = set()
+
+    # ------------------------------------------------------------------ lifecycle
+
+    @property
+    def is_open(self) -> bool:
+        """Whether this world holds the process's libsumo simulation."""
+        return SumoWorld._open is self
+
+    def sumo_args(self, seed: int | None = None) -> list[str]:
+        """The SUMO command line this world starts (without the error-log path)."""
+        args = [
+            "sumo",
+            "-c", str(self.config_path),
+            "--step-length", repr(self.dt),
+            "--collision.action", "warn",
+            "--collision.mingap-factor", "0",
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--duration-log.disable", "true",
+            "--no-warnings", "true",
+        ]  # fmt: skip
+        seed = self.seed if seed is None else seed
+        if seed is not None:
+            args += ["--seed", str(seed)]
+        return args + list(self.extra_args)
+
+    def _start(self, seed: int | None) -> None:
+        other = SumoWorld._open
+        if other is not None and other is not self:
+            raise WorldFatalError(
+                f"libsumo runs one simulation per process and {other.config_path.name} is open; "
+                "close() that world first"
+            )
+        ls = _libsumo()
+        if other is None and ls.isLoaded():
+            raise WorldFatalError(
+                "libsumo already has a simulation loaded in this process (not by a SumoWorld)"
+            )
+        self._logdir = Path(tempfile.mkdtemp(prefix="bas_acc_sumo_"))
+        log_path = self._logdir / "sumo-messages.log"
+        log_path.touch()
+        try:
+            ls.start([*self.sumo_args(seed), "--error-log", str(log_path)])
+        except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
+            shutil.rmtree(self._logdir, ignore_errors=True)
+            self._logdir = None
+            raise WorldFatalError(
+                f"SUMO failed to start {self.config_path.name}: {_one_line(exc)}"
+            ) from None
+        SumoWorld._open = self
+        self._ls = ls
+        self._log = log_path.open(encoding="utf-8", errors="replace")
+
+    def reset(self, *, seed: int | None = None) -> WorldSnapshot:
+        """(Re)start SUMO, step until ego is in the network and return the first snapshot.
+
+        ``seed`` overrides the constructor's seed for this run (SUMO ``--seed``).
+        Raises :class:`WorldError` if ego is not inserted within ``depart_timeout``
+        seconds of its listed depart time.
+        """
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise ConfigError(f"seed must be an integer >= 0, got seed={seed!r}")
+        self.close()
+        self._start(seed)
+        ls = self._ls
+        v, sim = ls.vehicle, ls.simulation
+        ego, lead = self.ego_id, self.lead_id
+        deadline = self.ego_depart + self.depart_timeout
+        self._lead_in_net = False
+        self._lead_v_set: float | None = None
+        self._scripting = bool(self._profile)  # False once a constant profile has been set
+        self._seen_collisions = set()
+        self.messages = []
+        self.warning_count = 0
+        while True:
+            self._command_lead(sim.getTime() + self.dt)
+            ls.simulationStep()
+            departed = sim.getDepartedIDList()
+            if lead is not None and lead in departed:
+                self._lead_in_net = True
+                if self._profile:
+                    v.setSpeedMode(lead, 0)
+                    self._command_lead(sim.getTime() + self.dt)
+            if ego in departed:
+                break
+            if sim.getTime() > deadline + 1e-9:
+                t = sim.getTime()
+                self.close()
+                raise WorldError(
+                    f"ego {ego!r} did not depart by t={t:.2f} s (listed depart "
+                    f"{self.ego_depart:.2f} s + depart_timeout {self.depart_timeout:.0f} s); "
+                    "its insertion is blocked or its route is invalid"
+                )
+        if self.ego_model is EgoModel.SUMO:
+            v.setType(ego, self.ego_type)
+        elif self.ego_type is not None:
+            v.setType(ego, self.ego_type)
+        if self.ego_model is EgoModel.EXTERNAL:
+            v.setSpeedMode(ego, 0)
+        if not self.ego_lane_change:
+            v.setLaneChangeMode(ego, 0)
+        self.ego_length = v.getLength(ego)
+        self.ego_min_gap = v.getMinGap(ego)
+        self._x0 = v.getLanePosition(ego) - v.getDistance(ego)
+        self._commanded = False
+        self._external = self.ego_model is EgoModel.EXTERNAL
+        # bound methods: fewer attribute look-ups per step
+        self._get_leader = v.getLeader
+        self._get_speed = v.getSpeed
+        self._get_accel = v.getAcceleration
+        self._get_distance = v.getDistance
+        self._set_speed = v.setSpeed
+        self._sim_step = sim.step  # simulationStep minus TraCI step-listener bookkeeping
+        self._sim_time = sim.getTime
+        self._colliding = sim.getCollidingVehiclesNumber
+        self._arrived_number = sim.getArrivedNumber
+        self._arrived_ids = sim.getArrivedIDList
+        self._steps = 0
+        self._poll_every = max(1, int(round(1.0 / self.dt)))
+        self._snap = self._measure(None)
+        self._poll_messages()
+        return self._snap
+
+    def close(self) -> None:
+        """End the simulation and release libsumo; safe to call twice."""
+        if SumoWorld._open is self:
+            SumoWorld._open = None
+            try:
+                self._ls.close()
+            except Exception:  # noqa: BLE001 - closing a broken simulation must not raise
+                pass
+            self._poll_messages()
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+        if self._logdir is not None:
+            shutil.rmtree(self._logdir, ignore_errors=True)
+            self._logdir = None
+
+    def __enter__(self) -> SumoWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
+
+    # ------------------------------------------------------------------ stepping
+
+    def observe(self) -> WorldSnapshot:
+        """The snapshot measured after the last :meth:`reset` or :meth:`step`."""
+        if self._snap is None:
+            raise WorldError("SumoWorld is not running: call reset() first")
+        return self._snap
+
+    def apply(self, follower: FollowerState | None) -> None:
+        """Command ego to ``follower.v`` [m/s] for the next step; ``None`` lets SUMO drive it.
+
+        Only the speed is applied; SUMO advances ego's position by ``v·dt``.
+        """
+        if follower is None:
+            if self._commanded:
+                self._set_speed(self.ego_id, -1.0)  # hand control back to SUMO's model
+                self._commanded = False
+            return
+        speed = follower.v
+        if self._external and 0.0 <= speed < _INF:
+            try:
+                self._set_speed(self.ego_id, speed)
+            except Exception as exc:  # noqa: BLE001 - ego left between step() and apply()
+                raise WorldError(f"cannot command ego {self.ego_id!r}: {_one_line(exc)}") from None
+            self._commanded = True
+            return
+        if SumoWorld._open is not self:
+            raise WorldError("SumoWorld is not running: call reset() first")
+        if not self._external:
+            raise WorldError("ego_model='sumo' drives ego itself: call apply(None)")
+        if not math.isfinite(speed):
+            raise WorldError(f"commanded ego speed must be finite, got v={speed!r}")
+        self._set_speed(self.ego_id, 0.0)  # a negative speed: stop (SUMO reads v < 0 as "resume")
+        self._commanded = True
+
+    def _command_lead(self, t_next: float) -> None:
+        """Set the scripted lead's speed for the step ending at ``t_next`` (when it changes)."""
+        if not (self._scripting and self._lead_in_net):
+            return
+        v = self.scenario.lead_speed_at(t_next - self.begin)  # type: ignore[union-attr]
+        if v != self._lead_v_set:
+            self._ls.vehicle.setSpeed(self.lead_id, v)  # holds until set again
+            self._lead_v_set = v
+        if len(self._profile) == 1:
+            self._scripting = False
+
+    def step(self) -> list[WorldEvent]:
+        """Advance SUMO by ``dt`` and return this step's events."""
+        prev = self._snap
+        if prev is None or SumoWorld._open is not self:
+            raise WorldError("SumoWorld is not running: call reset() first")
+        if prev.ended is not None:
+            raise WorldError(f"the world has ended ({prev.ended}); reset() to run again")
+        if self._scripting:
+            self._command_lead(prev.t + self.dt)
+        try:
+            self._sim_step()
+        except Exception as exc:  # noqa: BLE001 - SUMO reports its errors as exceptions
+            t = self._sim_time()
+            self._snap = WorldSnapshot(
+                t, prev.ego_x, prev.ego_v, prev.ego_a, prev.lead, prev.D, "sumo_error"
+            )
+            return [WorldEvent(t, "error", {"message": _one_line(exc), "source": "sumo"})]
+        self._steps += 1
+        events: list[WorldEvent] = []
+        ended: str | None = None
+        if self._colliding():
+            ended = self._collisions(events)
+        if self._arrived_number():
+            arrived = self._arrived_ids()
+            if self.ego_id in arrived:
+                ended = ended or "ego_arrived"
+            elif self.lead_id is not None and self.lead_id in arrived:
+                self._lead_in_net = False
+                ended = ended or "lead_arrived"
+        self._snap = snap = self._measure(ended)
+        old, new = prev.lead, snap.lead
+        if (old.id if old else None) != (new.id if new else None):
+            events.append(
+                WorldEvent(
+                    snap.t,
+                    "lead_changed",
+                    {
+                        "old_id": old.id if old else None,
+                        "new_id": new.id if new else None,
+                        "old_gap": prev.D,
+                        "new_gap": snap.D,
+                    },
+                )
+            )
+        if self._steps % self._poll_every == 0:
+            events.extend(self._poll_messages())
+        return events
+
+    def _measure(self, ended: str | None) -> WorldSnapshot:
+        """Read ego and its leader from SUMO.
+
+        Accelerations are SUMO's own definition, ``(v − v_prev)/dt`` (what
+        ``vehicle.getAcceleration`` returns), computed from the speeds of the last
+        step when the vehicle is the same, to spare two libsumo calls per step.
+        """
+        ego = self.ego_id
+        t = self._sim_time()
+        get_speed = self._get_speed
+        prev = self._snap
+        try:
+            v = get_speed(ego)
+            x = self._x0 + self._get_distance(ego)
+            leader = self._get_leader(ego, self.leader_range)
+        except Exception:  # noqa: BLE001 - ego is gone (arrived, removed, teleported)
+            if prev is None:
+                raise WorldError(f"ego {ego!r} left the simulation at t={t:.2f} s") from None
+            return _snapshot(t, prev.ego_x, prev.ego_v, prev.ego_a, None, None, ended or "ego_left")
+        if prev is None:
+            a = self._get_accel(ego)
+        else:
+            a = (v - prev.ego_v) / self.dt
+        if leader is None:
+            return _snapshot(t, x, v, a, None, None, ended)
+        lid, gap = leader
+        D = gap + self.ego_min_gap
+        lv = get_speed(lid)
+        old = prev.lead if prev is not None else None
+        la = (lv - old.v) / self.dt if old is not None and old.id == lid else self._get_accel(lid)
+        return _snapshot(t, x, v, a, _lead_snapshot(lid, x + D, lv, la), D, ended)
+
+    def _collisions(self, events: list[WorldEvent]) -> str | None:
+        ended = None
+        t = self._sim_time()
+        for c in self._ls.simulation.getCollisions():
+            key = (c.collider, c.victim)
+            if key in self._seen_collisions:
+                continue
+            self._seen_collisions.add(key)
+            events.append(
+                WorldEvent(
+                    t,
+                    "collision",
+                    {
+                        "collider": c.collider,
+                        "victim": c.victim,
+                        "type": c.type,
+                        "lane": c.lane,
+                        "pos": c.pos,
+                        "collider_speed": c.colliderSpeed,
+                        "victim_speed": c.victimSpeed,
+                    },
+                )
+            )
+            if self.collision_ends and self.ego_id in key:
+                ended = "collision"
+        return ended
+
+    def _poll_messages(self) -> list[WorldEvent]:
+        """SUMO's warnings and errors written since the last poll, as one-line events.
+
+        SUMO buffers its ``--error-log``; messages may arrive late, so each event
+        carries the ``time=`` SUMO wrote into it when there is one.
+        """
+        if self._log is None:
+            return []
+        text = self._log.read()
+        if not text:
+            return []
+        out: list[WorldEvent] = []
+        now = self._snap.t if self._snap is not None else self.begin
+        for line in text.splitlines():
+            m = _MSG_RE.match(line.strip())
+            if m is None:
+                continue
+            kind, msg = m.group(1).lower(), m.group(2)
+            if "; collision with " in msg:
+                continue  # reported as a collision event from simulation.getCollisions
+            tm = _TIME_RE.search(msg)
+            t = float(tm.group(1)) if tm else now
+            if kind == "warning":
+                self.warning_count += 1
+            ev = WorldEvent(t, kind, {"message": msg, "source": "sumo"})
+            self.messages.append(ev)
+            out.append(ev)
+        return out
