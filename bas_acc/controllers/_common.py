@@ -72,7 +72,8 @@ def integrate_reciprocal_barrier(
     derivative, so :math:`y = h` is an exact solution of the interpolated ODE
     and the paper's remark (:math:`z = \beta(x) - \beta_0`) holds up to the RK4
     error. Sub-steps are added when :math:`|\gamma (1 - 2y/h)|\,\Delta t` is large
-    (e.g. a barrier state far from its barrier).
+    (e.g. a barrier state far from its barrier) or when :math:`\dot h` changes by
+    more than 2 % of :math:`h/\Delta t` over the step (close to the boundary).
 
     Parameters
     ----------
@@ -91,13 +92,17 @@ def integrate_reciprocal_barrier(
     -------
     float
         The reciprocal barrier state at the end of the interval (may be <= 0 or
-        non-finite if the barrier state diverged; the caller checks).
+        non-finite, e.g. NaN for non-finite inputs, if the barrier state diverged;
+        the caller checks).
     """
     m0 = hdot0 * dt
     m1 = hdot1 * dt
     h_low = h0 if h0 < h1 else h1
     stiffness = abs(gamma * (1.0 - 2.0 * y / h_low)) * dt
-    if stiffness < 0.5:
+    swing = abs(m1 - m0) / h_low  # change of ḣ over the step, relative to h
+    if not math.isfinite(stiffness + swing):
+        return math.nan  # broken input: the caller flags the barrier state as diverged
+    if stiffness < 0.5 and swing < 0.02:
         # one RK4 step: the Hermite interpolant is needed only at s = 0, 1/2, 1
         h_mid = 0.5 * (h0 + h1) + 0.125 * (m0 - m1)
         if h_mid <= 0.0:
@@ -111,7 +116,7 @@ def integrate_reciprocal_barrier(
         y4 = y + dt * k3
         k4 = hdot1 + gamma * y4 * (1.0 - y4 / h1)
         return y + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    n = min(1000, int(stiffness / 0.5) + 1)
+    n = min(1000, int(max(stiffness / 0.5, swing / 0.02)) + 1)
     ds = 1.0 / n
     hs = ds * dt  # sub-step in seconds
     inv_dt = 1.0 / dt

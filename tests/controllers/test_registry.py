@@ -83,7 +83,7 @@ def test_reciprocal_bas_follows_the_barrier(h0, hd0, hd1, gamma):
     dt = 0.01
     h1 = h0 + 0.5 * dt * (hd0 + hd1)
     y1 = integrate_reciprocal_barrier(h0, h0, h1, hd0, hd1, dt, gamma)
-    assert y1 == pytest.approx(h1, rel=1e-5)  # one RK4 step; errors decay at rate γ
+    assert y1 == pytest.approx(h1, rel=1e-5)  # one RK4 step, γ·dt up to 0.2
 
 
 def test_reciprocal_bas_converges_from_a_wrong_start_at_rate_gamma():
