@@ -1,0 +1,729 @@
+"""Disturbance injectors for IS³ tests: actuator, sensor and lead behaviour, seeded.
+
+A disturbance is one text spec per channel, a sum of shapes::
+
+    actuator:uniform(amp=10*M*g, hold=0.1)
+    sensor_D:gauss(sigma=0.5, clip=1.5)+bias(value=0.2)
+    lead:brake(at=30, decel=6, hold=3)
+
+Channels: ``actuator`` adds to ``u = Ḟ`` [N/s] (the paper's disturbance);
+``actuator_force`` is an offset ``d_F`` [N] on the wheel force ``F``, fed to the
+loop as the force rate ``(d_F(t+dt) − d_F(t))/dt`` so that the integrated ``F``
+carries ``d_F(t_k)`` at every step time ``t_k > 0`` (``d_F(0) = 0``: the offset
+enters during the first step); ``sensor_D`` [m] and ``sensor_v`` [m/s] add to the
+measured gap and follower speed; ``lead`` perturbs a scripted lead profile
+(:func:`perturb_lead`). Parameter values are numbers or products/quotients of
+numbers and the constants ``M`` = 1650 [kg] and ``g`` = 9.81 [m/s²].
+
+Every shape knows its sup-norm ‖d‖∞ from its parameters. Random shapes hold one
+draw per block ``k = floor((t + 1e-9)/hold)``; the draw is a function of (seed,
+channel, term, k) only, never of how often :meth:`DisturbanceSet.sample` ran, so
+every world, time step and machine sees the same realization (same NumPy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from enum import StrEnum
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bas_acc.errors import ConfigError
+from bas_acc.lead.scripted import LeadProfile
+from bas_acc.vehicle import PAPER_VEHICLE
+
+__all__ = [
+    "Channel", "CONSTANTS", "DEFAULT_DT",  # channels and constants
+    "Shape", "Uniform", "Decaying", "Sine", "Step", "Pulse", "Gauss", "Bias",  # signal shapes
+    "ChannelDisturbance",
+    "LeadEvent", "LeadBrake", "LeadStopGo", "PerturbedLead", "perturb_lead",  # lead behaviour
+    "parse_disturbance", "DisturbanceSet", "make_disturbance", "realize",
+]  # fmt: skip
+
+CONSTANTS: dict[str, float] = {"M": PAPER_VEHICLE.M, "g": PAPER_VEHICLE.g}  # [kg], [m/s²]
+DEFAULT_DT = 0.01  # [s] control period assumed for hold=0 when make_disturbance gets no dt
+EPS_T = 1e-9  # [s] a time within EPS_T before a block edge or event counts as past it
+CHUNK = 4096  # draws generated at once, by chunk index = block // CHUNK
+_CHUNK_BITS = 12
+
+
+class Channel(StrEnum):
+    """Where a disturbance enters the loop."""
+
+    ACTUATOR = "actuator"  # added to u = Ḟ [N/s]
+    ACTUATOR_FORCE = "actuator_force"  # added to the wheel force F [N]
+    SENSOR_D = "sensor_D"  # added to the measured gap [m]
+    SENSOR_V = "sensor_v"  # added to the measured follower speed [m/s]
+    LEAD = "lead"  # lead behaviour, applied by the world with perturb_lead
+
+
+_CHANNEL_CODE = {Channel.ACTUATOR: 1, Channel.ACTUATOR_FORCE: 2, Channel.SENSOR_D: 3,
+                 Channel.SENSOR_V: 4, Channel.LEAD: 5}  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- shapes
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
+
+
+class _Params:
+    """Frozen-dataclass mixin: range checks from ``_rules``, sup-norm, canonical text."""
+
+    name: ClassVar[str] = ""
+    _prefix: ClassVar[str] = ""  # "lead " for lead events, in messages
+    _rules: ClassVar[dict[str, str]] = {}  # field -> ">= 0" | "> 0" | "any"
+    _sup: ClassVar[str] = "amp"  # the field whose absolute value is the sup-norm
+    random: ClassVar[bool] = False  # draws from the seeded stream
+
+    def __post_init__(self) -> None:
+        for field, rule in self._rules.items():
+            v = getattr(self, field)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if not (ok and (rule == "any" or (v >= 0 if rule == ">= 0" else v > 0))):
+                rng = "" if rule == "any" else f" {rule}"
+                raise ConfigError(
+                    f"disturbance {self._prefix}{self.name} {field} must be a finite "
+                    f"number{rng}, got {field}={v!r}"
+                )
+            object.__setattr__(self, field, float(v))
+
+    @property
+    def sup_norm(self) -> float | None:
+        """‖d‖∞ over t ≥ 0 [channel unit], exact from the parameters."""
+        return abs(getattr(self, self._sup))  # type: ignore[no-any-return]
+
+    def params(self) -> dict[str, float]:
+        """The numeric parameters."""
+        return asdict(self)  # type: ignore[call-overload, no-any-return]
+
+    @property
+    def spec(self) -> str:
+        """Canonical text form (parses back to an equal object)."""
+        return f"{self.name}(" + ", ".join(f"{k}={_fmt(v)}" for k, v in self.params().items()) + ")"
+
+
+class Shape(_Params):
+    """A disturbance signal ``d(t)`` on one channel, in that channel's unit."""
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:
+        """A fast scalar ``d(t)`` of ``t`` [s] for one seed and stream key (plain floats)."""
+        raise NotImplementedError
+
+    def realize(
+        self, t: NDArray[np.float64], seeds: Sequence[int], key: tuple[int, int]
+    ) -> NDArray[np.float64]:
+        """``d(t)`` per seed, shape (n_seeds, n_t), equal to :meth:`evaluator`'s values."""
+        f = self.evaluator(0, key)  # deterministic shapes: the same scalar code, per t
+        return np.tile(np.array([f(x) for x in t.tolist()], dtype=np.float64), (len(seeds), 1))
+
+
+def _draws(kind: str, seed: int, key: tuple[int, int], chunk: int) -> NDArray[np.float64]:
+    """Standard draws of one chunk: uniform in [−1, 1) or standard normal."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, *key, chunk])))
+    return rng.uniform(-1.0, 1.0, CHUNK) if kind == "uniform" else rng.standard_normal(CHUNK)
+
+
+class _Held(Shape):
+    """A random shape: one draw per block ``floor((t + EPS_T)/hold)``, zero for t < 0."""
+
+    random = True
+    hold: float
+
+    def _chunk(self, seed: int, key: tuple[int, int], c: int) -> NDArray[np.float64]:
+        return self.amp * _draws("uniform", seed, key, c)  # type: ignore[attr-defined, no-any-return]
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        hold, chunk_of, mask = self.hold, self._chunk, CHUNK - 1
+        cache: list = [-1, []]
+
+        def d(t: float) -> float:
+            if t < 0.0:
+                return 0.0
+            b = int((t + EPS_T) / hold)
+            if b >> _CHUNK_BITS != cache[0]:
+                cache[0] = b >> _CHUNK_BITS
+                cache[1] = chunk_of(seed, key, cache[0]).tolist()
+            return cache[1][b & mask]  # type: ignore[no-any-return]
+
+        return d
+
+    def realize(  # noqa: D102
+        self, t: NDArray[np.float64], seeds: Sequence[int], key: tuple[int, int]
+    ) -> NDArray[np.float64]:
+        valid = t >= 0.0
+        blocks = np.zeros(t.shape, np.int64)
+        blocks[valid] = np.floor((t[valid] + EPS_T) / self.hold).astype(np.int64)
+        chunks, idx = blocks >> _CHUNK_BITS, blocks & (CHUNK - 1)
+        out = np.zeros((len(seeds), t.size))
+        for c in np.unique(chunks[valid]).tolist():
+            m = valid & (chunks == c)
+            for i, s in enumerate(seeds):
+                out[i, m] = self._chunk(s, key, c)[idx[m]]
+        return out
+
+
+@dataclass(frozen=True)
+class Uniform(_Held):
+    """Uniform in [−amp, amp], redrawn every ``hold`` [s]; ‖d‖∞ = amp."""
+
+    amp: float
+    hold: float
+    name: ClassVar[str] = "uniform"
+    _rules: ClassVar[dict[str, str]] = {"amp": ">= 0", "hold": "> 0"}
+
+
+@dataclass(frozen=True)
+class Decaying(Uniform):
+    """:class:`Uniform` times exp(−rate·t), rate [1/s]; ‖d‖∞ = amp (approached as t → 0)."""
+
+    rate: float
+    name: ClassVar[str] = "decaying"
+    _rules: ClassVar[dict[str, str]] = {"amp": ">= 0", "hold": "> 0", "rate": ">= 0"}
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        held, nr, exp = super().evaluator(seed, key), -self.rate, math.exp
+        return lambda t: held(t) * exp(nr * t)
+
+    def realize(  # noqa: D102
+        self, t: NDArray[np.float64], seeds: Sequence[int], key: tuple[int, int]
+    ) -> NDArray[np.float64]:
+        nr = -self.rate
+        decay = np.array([math.exp(nr * x) for x in t.tolist()], dtype=np.float64)
+        return super().realize(t, seeds, key) * decay
+
+
+@dataclass(frozen=True)
+class Gauss(_Held):
+    """N(0, sigma²) clipped to [−clip, clip], redrawn every ``hold`` [s]; ‖d‖∞ = clip."""
+
+    sigma: float
+    clip: float
+    hold: float
+    name: ClassVar[str] = "gauss"
+    _rules: ClassVar[dict[str, str]] = {"sigma": ">= 0", "clip": ">= 0", "hold": "> 0"}
+
+    @property
+    def sup_norm(self) -> float:  # type: ignore[override]  # noqa: D102
+        return self.clip if self.sigma > 0 else 0.0
+
+    def _chunk(self, seed: int, key: tuple[int, int], c: int) -> NDArray[np.float64]:
+        return np.clip(self.sigma * _draws("normal", seed, key, c), -self.clip, self.clip)
+
+
+@dataclass(frozen=True)
+class Sine(Shape):
+    """``amp·sin(2π·t/period + phase)``, period [s], phase [rad]; ‖d‖∞ = amp."""
+
+    amp: float
+    period: float
+    phase: float = 0.0
+    name: ClassVar[str] = "sine"
+    _rules: ClassVar[dict[str, str]] = {"amp": ">= 0", "period": "> 0", "phase": "any"}
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        amp, w, ph, sin = self.amp, 2.0 * math.pi / self.period, self.phase, math.sin
+        return lambda t: amp * sin(w * t + ph)
+
+
+@dataclass(frozen=True)
+class Step(Shape):
+    """0 before ``at`` [s], ``amp`` from then on; ‖d‖∞ = amp."""
+
+    amp: float
+    at: float
+    name: ClassVar[str] = "step"
+    _rules: ClassVar[dict[str, str]] = {"amp": ">= 0", "at": ">= 0"}
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        amp, at = self.amp, self.at
+        return lambda t: amp if t + EPS_T >= at else 0.0
+
+
+@dataclass(frozen=True)
+class Pulse(Shape):
+    """Pulse train: ``amp`` during the first ``width`` [s] of every ``period`` [s] from ``at``.
+
+    0 before ``at`` and between pulses; ‖d‖∞ = amp.
+    """
+
+    amp: float
+    period: float
+    width: float
+    at: float = 0.0
+    name: ClassVar[str] = "pulse"
+    _rules: ClassVar[dict[str, str]] = {"amp": ">= 0", "period": "> 0", "width": "> 0",
+                                        "at": ">= 0"}  # fmt: skip
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.width > self.period:
+            raise ConfigError(
+                f"disturbance pulse width must be in (0, period={_fmt(self.period)}], "
+                f"got width={self.width!r}"
+            )
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        amp, period, width, at0, fmod = self.amp, self.period, self.width, self.at - EPS_T, math.fmod  # noqa: E501  # fmt: skip
+        return lambda t: amp if t >= at0 and fmod(t - at0, period) < width else 0.0
+
+
+@dataclass(frozen=True)
+class Bias(Shape):
+    """A constant ``value`` (signed); ‖d‖∞ = |value|."""
+
+    value: float
+    name: ClassVar[str] = "bias"
+    _rules: ClassVar[dict[str, str]] = {"value": "any"}
+    _sup: ClassVar[str] = "value"
+
+    def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:  # noqa: D102
+        value = self.value
+        return lambda t: value
+
+
+@dataclass(frozen=True)
+class ChannelDisturbance:
+    """A sum of shapes (or, on ``lead``, of lead events) on one channel.
+
+    ``sup_norm`` is Σ‖term‖∞ with the biases merged first (|Σ bias| + Σ others):
+    an upper bound, exact when the terms can peak together with one sign (e.g. one
+    random or sine term plus biases).
+    """
+
+    channel: Channel
+    terms: tuple[Shape, ...]
+
+    @property
+    def sup_norm(self) -> float:  # noqa: D102
+        bias = sum(s.value for s in self.terms if isinstance(s, Bias))
+        return abs(bias) + sum(s.sup_norm for s in self.terms if not isinstance(s, Bias))
+
+    @property
+    def spec(self) -> str:
+        """Canonical text form."""
+        return f"{self.channel.value}:" + "+".join(s.spec for s in self.terms)
+
+
+# ---------------------------------------------------------------------------- lead
+
+
+class LeadEvent(_Params):
+    """A lead behaviour applied on top of a :class:`LeadProfile` (speed kept ≥ 0)."""
+
+    _prefix: ClassVar[str] = "lead "
+
+    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:
+        """Perturbed speed [m/s] and acceleration [m/s²] at ``t`` [s]."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class LeadBrake(LeadEvent):
+    """From ``at`` [s] brake at ``decel`` [m/s²] to a stop and stand ``hold`` [s].
+
+    Then accelerate at ``accel`` [m/s²] until back on the base profile: the speed
+    is min(base, braking envelope), so the lead never goes faster than its profile.
+    """
+
+    at: float
+    decel: float
+    hold: float
+    accel: float = 2.0
+    name: ClassVar[str] = "brake"
+    _rules: ClassVar[dict[str, str]] = {"at": ">= 0", "decel": "> 0", "hold": ">= 0",
+                                        "accel": "> 0"}  # fmt: skip
+
+    @property
+    def sup_norm(self) -> float | None:  # noqa: D102
+        return None  # down to a standstill: the base profile's speed
+
+    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:  # noqa: D102
+        vb, ab = base.speed_accel(t)
+        if t < self.at:
+            return vb, ab
+        v_at = base.speed_accel(self.at)[0]
+        t_stop = self.at + v_at / self.decel
+        t_go = t_stop + self.hold
+        if t < t_stop:
+            env, ea = v_at - self.decel * (t - self.at), -self.decel
+        elif t < t_go:
+            env, ea = 0.0, 0.0
+        else:
+            env, ea = self.accel * (t - t_go), self.accel
+        return (max(vb, 0.0), ab) if vb <= env else (max(env, 0.0), ea)
+
+
+@dataclass(frozen=True)
+class LeadStopGo(LeadEvent):
+    """Stop-and-go wave from ``at`` [s]: speed lowered by amp·(1 − cos(2π(t − at)/period))/2.
+
+    Floored at 0, so amp [m/s] ≥ the base speed means a full stop every ``period`` [s].
+    """
+
+    period: float
+    amp: float
+    at: float = 0.0
+    name: ClassVar[str] = "stopgo"
+    _rules: ClassVar[dict[str, str]] = {"period": "> 0", "amp": ">= 0", "at": ">= 0"}
+
+    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:  # noqa: D102
+        vb, ab = base.speed_accel(t)
+        if t < self.at:
+            return vb, ab
+        w = 2.0 * math.pi / self.period
+        ph = w * (t - self.at)
+        v = vb - 0.5 * self.amp * (1.0 - math.cos(ph))
+        return (0.0, 0.0) if v <= 0.0 else (v, ab - 0.5 * self.amp * w * math.sin(ph))
+
+
+@dataclass(frozen=True)
+class PerturbedLead(LeadProfile):
+    """A lead profile with one :class:`LeadEvent` on top."""
+
+    base: LeadProfile
+    event: LeadEvent
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        return f"{self.base.spec} + lead:{self.event.spec}"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Lead speed [m/s] and acceleration [m/s²] at ``t`` [s]."""
+        return self.event.modify(self.base, t)
+
+
+def perturb_lead(
+    profile: LeadProfile, specs: Sequence[str | LeadEvent], seed: int | None = None
+) -> LeadProfile:
+    """Apply lead events (``"lead:brake(...)"`` texts or parsed events) in order.
+
+    ``seed`` is reserved for random lead events; brake and stopgo are deterministic.
+    """
+    for s in specs:
+        if isinstance(s, LeadEvent):
+            events: tuple[object, ...] = (s,)
+        else:
+            parsed = parse_disturbance(s if ":" in s else f"lead:{s}")
+            if parsed.channel is not Channel.LEAD:
+                raise ConfigError(f"perturb_lead takes lead specs only, got {s!r}")
+            events = parsed.terms
+        for ev in events:
+            profile = PerturbedLead(profile, ev)  # type: ignore[arg-type]
+    return profile
+
+
+# ---------------------------------------------------------------------------- parser
+
+_SHAPES: dict[str, type] = {c.name: c for c in (Uniform, Decaying, Sine, Step, Pulse, Gauss, Bias)}
+_LEAD_EVENTS: dict[str, type] = {c.name: c for c in (LeadBrake, LeadStopGo)}
+_CHANNEL_LIST = ", ".join(c.value for c in Channel)
+_NUM = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_SPEC = re.compile(r"\s*([A-Za-z_]\w*)\s*:")
+_TERM = re.compile(r"\s*([A-Za-z_]\w*)\s*\(([^()]*)\)\s*(\+?)")
+_PARAM = re.compile(r"\s*([A-Za-z_]\w*)\s*=(.*)", re.S)
+_EXPR = re.compile(rf"\s*(-?)\s*((?:{_NUM}|M|g)(?:\s*[*/]\s*(?:{_NUM}|M|g))*)\s*")
+_SYNTAX = "CHANNEL:SHAPE(NAME=VALUE, ...)[+SHAPE(...)]"
+
+
+def _value(text: str, label: str, pname: str, spec: str) -> float:
+    """``[-] FACTOR (('*'|'/') FACTOR)*`` with ``FACTOR := number | M | g``; no eval."""
+    m = _EXPR.fullmatch(text)
+    if not m:
+        raise ConfigError(
+            f"disturbance {label} {pname} must be a number or a product/quotient of numbers, "
+            f"M and g, got {pname}={text.strip()!r} in {spec!r}"
+        )
+    parts = re.split(r"\s*([*/])\s*", m.group(2))
+    x = CONSTANTS[parts[0]] if parts[0] in CONSTANTS else float(parts[0])
+    for op, f in zip(parts[1::2], parts[2::2], strict=True):
+        y = CONSTANTS[f] if f in CONSTANTS else float(f)
+        if op == "/" and y == 0.0:
+            raise ConfigError(f"disturbance {label} {pname} divides by zero in {spec!r}")
+        x = x * y if op == "*" else x / y
+    if not math.isfinite(x):
+        raise ConfigError(
+            f"disturbance {label} {pname} must be finite, got {pname}={x} in {spec!r}"
+        )
+    return -x if m.group(1) else x
+
+
+def parse_disturbance(spec: str, *, dt: float | None = None) -> ChannelDisturbance:
+    """Parse one text spec; ``hold=0`` or no hold means one draw per control step.
+
+    That step is ``dt`` [s], or :data:`DEFAULT_DT` without it (recorded by
+    :meth:`DisturbanceSet.describe`). Lead specs give :class:`LeadEvent` terms.
+    """
+    if not isinstance(spec, str):
+        raise ConfigError(f"disturbance spec must be a string {_SYNTAX}, got {spec!r}")
+    m = _SPEC.match(spec)
+    if not m:
+        raise ConfigError(f"disturbance spec must be {_SYNTAX}, got {spec!r}")
+    name = m.group(1)
+    if name == "sensor_vl":
+        raise ConfigError(
+            "disturbance channel sensor_vl (measured lead speed) is not supported yet: the "
+            f"loop's Disturbance.sample returns (actuator, sensor_D, sensor_v), got {spec!r}"
+        )
+    if name not in Channel._value2member_map_:
+        raise ConfigError(
+            f"disturbance channel must be one of {_CHANNEL_LIST}, got {name!r} in {spec!r}"
+        )
+    channel = Channel(name)
+    table = _LEAD_EVENTS if channel is Channel.LEAD else _SHAPES
+    what = "lead behaviour" if channel is Channel.LEAD else f"disturbance shape on {name}"
+    terms, pos, more = [], m.end(), True
+    while more:
+        t = _TERM.match(spec, pos)
+        if t is None:
+            raise _syntax_error(spec, pos)
+        if t.group(1) not in table:
+            raise ConfigError(
+                f"{what} must be one of {', '.join(table)}, got {t.group(1)!r} in {spec!r}"
+            )
+        terms.append(_term(table[t.group(1)], t.group(2), spec, dt))
+        pos, more = t.end(), bool(t.group(3))
+    if pos != len(spec):
+        raise _syntax_error(spec, pos)
+    return ChannelDisturbance(channel, tuple(terms))
+
+
+def _syntax_error(spec: str, pos: int) -> ConfigError:
+    rest = spec[pos:].strip()
+    got = f"{rest!r} at column {pos + 1}" if rest else "end of text"
+    return ConfigError(f"disturbance spec must be {_SYNTAX}, got {got} in {spec!r}")
+
+
+def _term(cls: type, body: str, spec: str, dt: float | None) -> object:
+    label = cls._prefix + cls.name  # type: ignore[attr-defined]
+    held = getattr(cls, "random", False)
+    fields = dataclasses.fields(cls)
+    allowed = [f.name for f in fields]
+    required = [f.name for f in fields
+                if f.default is dataclasses.MISSING and (f.name != "hold" or not held)]  # fmt: skip
+    kw: dict[str, float] = {}
+    for part in body.split(",") if body.strip() else ():
+        pm = _PARAM.fullmatch(part)
+        if pm is None:
+            raise ConfigError(
+                f"disturbance {label} parameters must be NAME=VALUE, got {part.strip()!r} "
+                f"in {spec!r}"
+            )
+        pname = pm.group(1)
+        if pname not in allowed:
+            raise ConfigError(
+                f"disturbance {label} takes {', '.join(allowed)}, got parameter {pname!r} "
+                f"in {spec!r}"
+            )
+        if pname in kw:
+            raise ConfigError(f"disturbance {label} {pname} given twice in {spec!r}")
+        kw[pname] = _value(pm.group(2), label, pname, spec)
+    missing = [r for r in required if r not in kw]
+    if missing:
+        optional = [a for a in allowed if a not in required]
+        raise ConfigError(
+            f"disturbance {label} is missing {', '.join(missing)} (required: "
+            f"{', '.join(required)}; optional: {', '.join(optional) or 'none'}) in {spec!r}"
+        )
+    if held:
+        hold = kw.get("hold", 0.0)
+        if hold < 0:
+            raise ConfigError(
+                f"disturbance {label} hold must be a finite number >= 0, got hold={hold!r} "
+                f"in {spec!r}"
+            )
+        kw["hold"] = hold if hold > 0 else (DEFAULT_DT if dt is None else dt)
+    try:
+        return cls(**kw)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc} in {spec!r}") from None
+
+
+# ---------------------------------------------------------------------------- the set
+
+_SLOTS = ("actuator", "sensor_D", "sensor_v")  # the loop's sample() tuple
+_SLOT_OF = {Channel.ACTUATOR: 0, Channel.ACTUATOR_FORCE: 0, Channel.SENSOR_D: 1,
+            Channel.SENSOR_V: 2}  # fmt: skip
+_Bound = tuple[Shape, tuple[int, int]]  # a shape and its stream key (channel code, index)
+_Item = tuple[tuple[_Bound, ...], float | None]  # summand of a slot; force dt or None
+
+
+def _item_evaluator(item: _Item, seed: int) -> Callable[[float], float]:
+    terms, dt = item
+    fs = [s.evaluator(seed, k) for s, k in terms]
+    if dt is None:
+        return fs[0]
+
+    def offset(t: float) -> float:  # d_F(t), zero at t = 0
+        x = 0.0
+        if t > EPS_T:
+            for f in fs:
+                x += f(t)
+        return x
+
+    return lambda t: (offset(t + dt) - offset(t)) / dt  # type: ignore[operator]
+
+
+def _offset_realize(
+    terms: tuple[_Bound, ...], t: NDArray[np.float64], seeds: list[int]
+) -> NDArray[np.float64]:
+    x = np.zeros((len(seeds), t.size))
+    for s, k in terms:
+        x += s.realize(t, seeds, k)
+    x[:, t <= EPS_T] = 0.0
+    return x
+
+
+def _item_realize(item: _Item, t: NDArray[np.float64], seeds: list[int]) -> NDArray[np.float64]:
+    terms, dt = item
+    if dt is None:
+        return terms[0][0].realize(t, seeds, terms[0][1])
+    return (_offset_realize(terms, t + dt, seeds) - _offset_realize(terms, t, seeds)) / dt
+
+
+class DisturbanceSet:
+    """Parsed specs bound to a seed: what the co-simulation loop samples each step.
+
+    Random terms get the stream key (channel code, running index of random terms on
+    that channel), so adding a disturbance on another channel, or a bias, leaves a
+    realization unchanged; amplitude sweeps with one seed scale one realization.
+    """
+
+    def __init__(self, specs: Sequence[str], *, seed: int, dt: float | None = None) -> None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0, got seed={seed!r}")
+        if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float))
+                               or not 0 < dt < math.inf):  # fmt: skip
+            raise ConfigError(f"dt must be a finite number > 0 [s], got dt={dt!r}")
+        self.seed = int(seed)
+        self.dt = None if dt is None else float(dt)
+        self.specs: tuple[str, ...] = (specs,) if isinstance(specs, str) else tuple(specs)
+        self.channels = tuple(parse_disturbance(s, dt=self.dt) for s in self.specs)
+        self.lead_specs: tuple[LeadEvent, ...] = tuple(
+            ev for c in self.channels if c.channel is Channel.LEAD for ev in c.terms  # type: ignore[misc]
+        )
+        count: dict[Channel, int] = {}
+        self._keys: list[list[tuple[int, int] | None]] = []
+        self._slots: tuple[list[_Item], ...] = ([], [], [])
+        for text, cd in zip(self.specs, self.channels, strict=True):
+            code, keys = _CHANNEL_CODE[cd.channel], []
+            for term in cd.terms:
+                keys.append((code, count.get(cd.channel, 0)) if term.random else None)  # type: ignore[attr-defined]
+                count[cd.channel] = count.get(cd.channel, 0) + bool(keys[-1])
+            self._keys.append(keys)
+            bound = tuple((s, k or (code, 0)) for s, k in zip(cd.terms, keys, strict=True))
+            if cd.channel is Channel.ACTUATOR_FORCE:
+                if self.dt is None:
+                    raise ConfigError(
+                        "disturbance channel actuator_force needs the control period: pass dt "
+                        f"to make_disturbance, got dt=None for {text!r}"
+                    )
+                self._slots[0].append((bound, self.dt))
+            elif cd.channel is not Channel.LEAD:
+                self._slots[_SLOT_OF[cd.channel]].extend(((b,), None) for b in bound)
+        fa, fD, fv = ([_item_evaluator(it, self.seed) for it in items] for items in self._slots)
+        if max(len(fa), len(fD), len(fv)) <= 1:  # the common case: one term per slot
+
+            def zero(t: float) -> float:
+                return 0.0
+
+            a, D, v = (f[0] if f else zero for f in (fa, fD, fv))
+            self.sample = lambda t: (a(t), D(t), v(t))  # type: ignore[method-assign]
+        else:
+            self.sample = lambda t: (  # type: ignore[method-assign]
+                _sum(fa, t), _sum(fD, t), _sum(fv, t))  # fmt: skip
+
+    def sample(self, t: float) -> tuple[float, float, float]:
+        """Actuator [N/s], sensor gap [m] and sensor speed [m/s] disturbances at ``t`` [s]."""
+        raise NotImplementedError  # replaced per instance by a specialized closure
+
+    def sup_norms(self) -> dict[str, float]:
+        """‖d‖∞ per signal channel in its unit (lead excluded; sums are upper bounds)."""
+        out: dict[str, float] = {}
+        for cd in self.channels:
+            if cd.channel is not Channel.LEAD:
+                out[cd.channel.value] = out.get(cd.channel.value, 0.0) + cd.sup_norm
+        return out
+
+    def describe(self) -> list[dict[str, object]]:
+        """The resolved specs, JSON-able: channel, spec, terms (shape, parameters, sup_norm)."""
+        out: list[dict[str, object]] = []
+        for text, cd, keys in zip(self.specs, self.channels, self._keys, strict=True):
+            terms: list[dict[str, object]] = []
+            for term, key in zip(cd.terms, keys, strict=True):
+                d = {"shape": term.name, **term.params(), "sup_norm": term.sup_norm}  # type: ignore[attr-defined]
+                terms.append(d if key is None else {**d, "stream": [self.seed, *key]})
+            entry = {"channel": cd.channel.value, "spec": text, "resolved": cd.spec,
+                     "terms": terms}  # fmt: skip
+            if cd.channel is Channel.LEAD:
+                norms = [t["sup_norm"] for t in terms]
+                entry["sup_norm"] = None if None in norms else sum(norms)  # type: ignore[arg-type]
+                entry["sup_norm_of"] = "lead speed reduction [m/s]"
+            else:
+                entry["sup_norm"] = cd.sup_norm
+            if cd.channel is Channel.ACTUATOR_FORCE:
+                entry["dt"] = self.dt
+                entry["u_sup_norm_bound"] = 2.0 * cd.sup_norm / self.dt  # type: ignore[operator]
+            out.append(entry)
+        return out
+
+
+def _sum(fs: list[Callable[[float], float]], t: float) -> float:
+    x = 0.0
+    for f in fs:
+        x += f(t)
+    return x
+
+
+def make_disturbance(
+    specs: Sequence[str], *, seed: int, dt: float | None = None
+) -> DisturbanceSet:
+    """Parse ``specs`` and bind them to ``seed``; ``dt`` [s] is the loop's control period.
+
+    ``dt`` is needed by ``actuator_force`` and sets what ``hold=0`` means (one draw
+    per step); without it ``hold=0`` resolves to :data:`DEFAULT_DT`.
+    """
+    return DisturbanceSet(specs, seed=seed, dt=dt)
+
+
+def realize(
+    spec_or_set: str | Sequence[str] | DisturbanceSet,
+    t: ArrayLike,
+    seeds: Sequence[int],
+    *,
+    dt: float | None = None,
+) -> dict[str, NDArray[np.float64]]:
+    """Vectorized realization for many seeds: an (n_seeds, n_t) array per loop slot.
+
+    Keys ``actuator`` [N/s] (``actuator_force`` converted, as in ``sample``),
+    ``sensor_D`` [m], ``sensor_v`` [m/s], equal elementwise to
+    :meth:`DisturbanceSet.sample` for the same seed; plus ``actuator_force`` [N], the
+    offset the integrated F carries, when present. A set's own seed is ignored.
+    """
+    ds = spec_or_set if isinstance(spec_or_set, DisturbanceSet) else DisturbanceSet(
+        spec_or_set, seed=0, dt=dt)  # fmt: skip
+    tt = np.asarray(t, dtype=np.float64)
+    if tt.ndim != 1:
+        raise ConfigError(f"realize needs a 1-D time array [s], got shape {tt.shape}")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ConfigError(f"seeds must be integers >= 0, got seed={s!r}")
+    ss = [int(s) for s in seeds]
+    out: dict[str, NDArray[np.float64]] = {}
+    for name, items in zip(_SLOTS, ds._slots, strict=True):
+        out[name] = np.zeros((len(ss), tt.size))
+        for it in items:
+            out[name] += _item_realize(it, tt, ss)
+    force = [terms for terms, dt_ in ds._slots[0] if dt_ is not None]
+    if force:
+        out["actuator_force"] = np.zeros((len(ss), tt.size))
+        for terms in force:
+            out["actuator_force"] += _offset_realize(terms, tt, ss)
+    return out
