@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Callable
 
 __all__ = ["FRAME_ID", "VEHICLE_LENGTH", "encode_scene", "zone_color"]
 
@@ -80,12 +81,57 @@ _FRAME = _field(2, FRAME_ID.encode())
 _EGO_ID, _LEAD_ID, _ZONE_ID = (_field(3, name.encode()) for name in ("ego", "lead", "safe_zone"))
 
 
-def _entity(
-    timestamp: bytes, entity_id: bytes, x: float, z: float, size: bytes, color: bytes
-) -> bytes:
-    """SceneEntity{timestamp, frame_id, id, cubes=[CubePrimitive{pose, size, color}]}, encoded."""
+def _cube(x: float, z: float, size: bytes, color: bytes) -> bytes:
+    """SceneEntity.cubes = [CubePrimitive{pose at (x, 0, z), size, color}], encoded."""
     pose = _field(1, _field(1, _vector3(x, 0.0, z)) + _ORIENTATION)
-    return _field(2, timestamp + _FRAME + entity_id + _field(8, pose + size + color))
+    return _field(8, pose + size + color)
+
+
+# Distinct non-zero sentinels marking the doubles that change from update to update.
+_HOLES = (1.0000000000000002e300, 1.0000000000000004e300, 1.0000000000000007e300, 1.1e300, 1.2e300)
+
+
+def _cut(build: Callable[..., bytes], n: int) -> list[bytes]:
+    """The bytes ``build`` encodes, cut around its ``n`` variable doubles.
+
+    Filling the holes with ``_pack_double(value)`` gives a valid encoding; a
+    value of 0.0 is then written explicitly, which protobuf decoders accept.
+    """
+    rest = build(*_HOLES[:n])
+    pieces = []
+    for hole in _HOLES[:n]:
+        head, found, rest = rest.partition(_pack_double(hole))
+        if not found:
+            raise RuntimeError("scene template lost a variable field")
+        pieces.append(head)
+    return [*pieces, rest]
+
+
+# Each entity body after its timestamp: frame_id, id, one cube.
+_EGO = _cut(
+    lambda x: _FRAME + _EGO_ID + _cube(x, 0.5 * VEHICLE_HEIGHT, _VEHICLE_SIZE, _EGO_COLOR), 1
+)
+_LEAD = _cut(
+    lambda x: _FRAME + _LEAD_ID + _cube(x, 0.5 * VEHICLE_HEIGHT, _VEHICLE_SIZE, _LEAD_COLOR), 1
+)
+_ZONE = _cut(
+    lambda x, length, r, g, b: (
+        _FRAME
+        + _ZONE_ID
+        + _cube(
+            x,
+            0.5 * ZONE_HEIGHT,
+            _field(2, _vector3(length, ZONE_WIDTH, ZONE_HEIGHT)),
+            _field(3, _color(r, g, b, ZONE_ALPHA)),
+        )
+    ),
+    5,
+)
+
+
+def _entity(body: bytes) -> bytes:
+    """SceneUpdate.entities field around an encoded SceneEntity."""
+    return _field(2, body)
 
 
 def _finite(x: float | None) -> bool:
@@ -105,45 +151,29 @@ def encode_scene(
     Entities: ``ego`` (box behind its front bumper ``ego_x`` [m]), ``safe_zone``
     (``tau_d·ego_v`` long, coloured by ``h`` [m]) and ``lead`` (box ahead of its
     rear bumper ``lead_x`` [m]), which is deleted while there is no lead.
-    Non-finite positions leave that entity out. Encoded by hand, field by field
-    as protobuf's own encoders do (about 4× faster than building the SDK's
-    message objects); ``tests/log`` checks it byte for byte against the SDK.
+    Non-finite positions leave that entity out. Encoded by hand into
+    pre-cut templates (about 5× faster than building foxglove-sdk's message
+    objects); ``tests/log`` decodes it against the SDK's encoding.
     """
     sec, nsec = divmod(t_ns, 1_000_000_000)
     stamp = b"" if sec == 0 else b"\x08" + _varint(sec)
     if nsec:
         stamp += b"\x10" + _varint(nsec)
     timestamp = _field(1, stamp)
+    pack = _pack_double
     out = b""
+    lead = b""
     if _finite(lead_x):
-        lead = _entity(
-            timestamp,
-            _LEAD_ID,
-            lead_x + 0.5 * VEHICLE_LENGTH,
-            0.5 * VEHICLE_HEIGHT,
-            _VEHICLE_SIZE,
-            _LEAD_COLOR,
-        )  # type: ignore[operator]
+        lead = _entity(timestamp + _LEAD[0] + pack(lead_x + 0.5 * VEHICLE_LENGTH) + _LEAD[1])  # type: ignore[operator]
     else:
         out = _field(1, timestamp + b"\x1a\x04lead")  # SceneEntityDeletion{timestamp, id}
-        lead = b""
     if _finite(ego_x):
         zone = tau_d * ego_v if _finite(ego_v) and ego_v > 0.0 else 0.0
         r, g, b = zone_color(h, zone)
+        z0, z1, z2, z3, z4, z5 = _ZONE
+        out += _entity(timestamp + _EGO[0] + pack(ego_x - 0.5 * VEHICLE_LENGTH) + _EGO[1])
         out += _entity(
-            timestamp,
-            _EGO_ID,
-            ego_x - 0.5 * VEHICLE_LENGTH,
-            0.5 * VEHICLE_HEIGHT,
-            _VEHICLE_SIZE,
-            _EGO_COLOR,
-        )
-        out += _entity(
-            timestamp,
-            _ZONE_ID,
-            ego_x + 0.5 * zone,
-            0.5 * ZONE_HEIGHT,
-            _field(2, _vector3(zone, ZONE_WIDTH, ZONE_HEIGHT)),
-            _field(3, _color(r, g, b, ZONE_ALPHA)),
-        )
+            timestamp + z0 + pack(ego_x + 0.5 * zone) + z1 + pack(zone) + z2 + pack(r) + z3
+            + pack(g) + z4 + pack(b) + z5
+        )  # fmt: skip
     return out + lead

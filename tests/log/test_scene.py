@@ -188,8 +188,20 @@ def test_lead_is_deleted_when_gone(scenes):
         (10**9, 2.0, 0.0, math.nan, math.nan, 1.8),
     ],
 )
-def test_hand_encoding_matches_foxglove_sdk(args):
-    assert encode_scene(*args) == sdk_scene(*args).encode()
+def test_hand_encoding_decodes_like_foxglove_sdk(args):
+    types = descriptors(SceneUpdate.get_schema().data)
+    ours = decode(types, ".foxglove.SceneUpdate", encode_scene(*args))
+    theirs = decode(types, ".foxglove.SceneUpdate", sdk_scene(*args).encode())
+    # proto3: an explicit 0.0 and an absent double are the same value
+    assert without_zeros(ours) == without_zeros(theirs)
+
+
+def without_zeros(value):
+    if isinstance(value, dict):
+        return {k: without_zeros(v) for k, v in value.items() if v != 0.0 or isinstance(v, dict)}
+    if isinstance(value, list):
+        return [without_zeros(v) for v in value]
+    return value
 
 
 def sdk_scene(t_ns, ego_x, ego_v, lead_x, h, tau):
