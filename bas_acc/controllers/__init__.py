@@ -16,6 +16,7 @@ from bas_acc.controllers.base import (
 )
 from bas_acc.controllers.cbf_qp import CBFQP, CBFBarrier
 from bas_acc.controllers.idm import IDM, IDMParams, idm_acceleration
+from bas_acc.controllers.observer import Observer
 from bas_acc.controllers.pid import PID
 from bas_acc.controllers.pidb import (
     K1,
@@ -40,6 +41,7 @@ __all__ = [
     "PID",
     "CBFQP",
     "IDM",
+    "Observer",
     # their parameters
     "K1",
     "K2",
@@ -58,7 +60,14 @@ __all__ = [
 #: Names accepted by ``--controller`` (``sumo-acc`` is SUMO's own ACC, built by the SUMO world).
 CONTROLLER_NAMES: tuple[str, ...] = ("pidb", "pid", "cbf-qp", "idm", "sumo-acc")
 
-_FACTORIES: dict[str, Any] = {"pidb": PIDB, "pid": PID, "cbf-qp": CBFQP, "idm": IDM}
+# "observer" is not a --controller choice: bas_acc.cosim.run uses it for sumo-acc runs.
+_FACTORIES: dict[str, Any] = {
+    "pidb": PIDB,
+    "pid": PID,
+    "cbf-qp": CBFQP,
+    "idm": IDM,
+    "observer": Observer,
+}
 
 
 def make_controller(name: str, **options: Any) -> Controller:
@@ -67,7 +76,8 @@ def make_controller(name: str, **options: Any) -> Controller:
     Parameters
     ----------
     name : str
-        One of :data:`CONTROLLER_NAMES`.
+        One of :data:`CONTROLLER_NAMES` except ``"sumo-acc"``, or ``"observer"``
+        (a passive :class:`Observer`, used by the loop when the world drives the follower).
     **options
         Constructor keywords, e.g. ``gains="K1"``, ``v_d=22.0``, ``tau_d=1.8``.
 

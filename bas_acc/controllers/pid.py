@@ -31,6 +31,8 @@ class PID:
         accepts (``"K1"``, ``"K2"``, four numbers), whose ``K_B`` is then ignored.
     v_d : float
         Desired speed [m/s], > 0.
+    tau_d : float
+        Time headway [s] of the logged safety function ``h = D − τ_d v_f``; the law ignores it.
     params : VehicleParams
         Follower parameters (for the logged acceleration).
 
@@ -46,6 +48,7 @@ class PID:
         gains: str | tuple[float, ...] = K2,
         *,
         v_d: float = 22.0,
+        tau_d: float = 1.8,
         params: VehicleParams = PAPER_VEHICLE,
     ) -> None:
         if isinstance(gains, (tuple, list)) and len(gains) == 3:
@@ -59,12 +62,14 @@ class PID:
                 ) from None
         self.gains = (KP, KI, KD)
         self.v_d = check_positive("v_d", v_d)
+        self.tau_d = check_positive("tau_d", tau_d)  # only for the logged h: PID ignores it
         if not isinstance(params, VehicleParams):
             raise ConfigError(f"params must be a VehicleParams, got params={params!r}")
         self.params = params
         self.integral_e = 0.0
         self._t = 0.0
         self._e = 0.0
+        self._h: float | None = None
 
     def reset(self, observation: Observation) -> None:
         """Zero the integrator at the first observation."""
@@ -81,11 +86,12 @@ class PID:
             self.integral_e += 0.5 * (self._e + e) * interval
         self._e = e
         self._t = obs.t
+        self._h = None if obs.D is None else obs.D - self.tau_d * obs.v_f
         KP, KI, KD = self.gains
         u = -(KP * e + KI * self.integral_e + KD * obs.a_f)
         F_next = obs.F + u * dt
         return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
 
     def internal_state(self) -> dict[str, float | None]:
-        """Return ``z`` and ``beta`` (None: no barrier) and ``integral_e`` [m]."""
-        return {"z": None, "beta": None, "integral_e": self.integral_e}
+        """Return ``z`` and ``beta`` (None: no barrier), ``h`` [m] and ``integral_e`` [m]."""
+        return {"z": None, "beta": None, "h": self._h, "integral_e": self.integral_e}

@@ -67,7 +67,22 @@ def test_sumo_acc_needs_the_sumo_world():
 
 def test_unknown_option_is_a_clear_error():
     with pytest.raises(ConfigError, match=re.escape("bad option for controller='pid'")):
-        make_controller("pid", tau_d=1.8)
+        make_controller("pid", gamma=1.0)
+
+
+@pytest.mark.parametrize("name", ["pidb", "pid", "cbf-qp", "idm", "observer"])
+def test_every_controller_takes_the_run_options(name):
+    """bas_acc.cosim.run passes v_d and tau_d to every controller."""
+    make_controller(name, v_d=20.0, tau_d=2.0)
+
+
+def test_observer_commands_nothing():
+    c = make_controller("observer")
+    obs = Observation(t=0.0, v_f=18.0, a_f=0.3, F=900.0)
+    c.reset(obs)
+    cmd = c.step(obs, 0.01)
+    assert (cmd.u, cmd.F, cmd.a_cmd) == (0.0, 900.0, 0.3)
+    assert c.internal_state() == {"z": None, "beta": None}
 
 
 # ---------------------------------------------------------------- the integrator
