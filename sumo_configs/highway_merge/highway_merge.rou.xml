@@ -2,7 +2,8 @@
 <!-- Seeded random traffic (flows with per-second insertion probabilities, drawn from SUMO's seed) on a
      3-lane highway with an on-ramp. Traffic uses LC2013 tuned to cut in (lcAssertive, lcSpeedGain,
      low lcCooperative); ramp vehicles must merge into merge_1, the lane ego drives in. Ego enters
-     main_in lane 0 at t = 30 s (after the traffic has filled the road) and keeps its lane. -->
+     main_in lane 0 at t = 0, 150 m in, ahead of the traffic (so it starts with a free road and a
+     safe state), and keeps its lane; faster traffic overtakes and cuts in, ramp traffic merges. -->
 <routes>
     <vTypeDistribution id="traffic">
         <vType id="car" probability="0.85" length="4.8" minGap="2.5" maxSpeed="40.0" accel="2.6" decel="4.5"
@@ -21,9 +22,9 @@
            emergencyDecel="9.0" speedFactor="1.0" speedDev="0.0" carFollowModel="IDM" tau="1.8" delta="4"/>
     <route id="r_main" edges="main_in merge main_out"/>
     <route id="r_ramp" edges="ramp merge main_out"/>
+    <vehicle id="ego" type="ego_external" route="r_main" depart="0.00" departPos="150.0" departSpeed="25.0" departLane="0"/>
     <flow id="main" type="traffic" route="r_main" begin="0" end="3600" probability="0.9" departLane="random"
           departSpeed="desired" departPos="base"/>
     <flow id="onramp" type="traffic" route="r_ramp" begin="0" end="3600" probability="0.25" departLane="0"
           departSpeed="desired"/>
-    <vehicle id="ego" type="ego_external" route="r_main" depart="30.00" departPos="10.0" departSpeed="25.0" departLane="0"/>
 </routes>
