@@ -491,6 +491,13 @@ class SafetyEmbeddedSystem:
                     )
                 elif first_bad:
                     status, reason = "non-finite", f"non-finite state at t={first_bad[0]:.6g} s"
+                elif np.min(h_last := self.safety(solver.y[:n])) < 1e-6 * max(1.0, *h0):
+                    # the barrier state blows up as h -> 0+ and the step size collapses
+                    status = "unsafe"
+                    reason = (
+                        f"unsafe: h -> 0 at t={t_new:.6g} s (constraint {int(np.argmin(h_last))}, "
+                        "solver stalled at the boundary)"
+                    )
                 else:
                     status, reason = "solver-failed", f"solver failed at t={t_new:.6g} s: {message}"
                 break
