@@ -43,17 +43,30 @@ def independent_gap(ego: str, lead: str) -> float | None:
     return vh.getLanePosition(lead) - vh.getLength(lead) - vh.getLanePosition(ego)
 
 
+def follow(snap: WorldSnapshot, v_max: float) -> float:
+    """A crude speed rule so ego does not run into cut-ins (not a controller under test)."""
+    if snap.lead is None or snap.D > 50.0:
+        return v_max
+    return max(0.0, min(v_max, snap.lead.v + (snap.D - 30.0) / 5.0))
+
+
 @pytest.mark.parametrize(
-    ("name", "v_cmd"),
-    [("paper", 18.0), ("ring", 1.0), ("emergency_brake", 30.0), ("highway_merge", 25.0)],
+    ("name", "v_max", "seconds"),
+    [
+        ("paper", 18.0, 3.0),
+        ("ring", 1.0, 3.0),
+        ("emergency_brake", 30.0, 3.0),
+        ("highway_merge", 25.0, 60.0),
+    ],
 )
-def test_gap_speeds_and_accelerations_match_sumo(name, v_cmd):
+def test_gap_speeds_and_accelerations_match_sumo(name, v_max, seconds):
     with SumoWorld(cfg(name)) as w:
         assert isinstance(w, World)
-        snap = w.reset()
-        assert isinstance(snap, WorldSnapshot) and snap.ended is None
+        s = w.reset()
+        assert isinstance(s, WorldSnapshot) and s.ended is None
         checked = 0
-        for _ in range(300):  # 3 s
+        for _ in range(int(round(seconds / w.dt))):
+            v_cmd = follow(s, v_max)
             w.apply(command(v_cmd))
             w.step()
             s = w.observe()
@@ -182,10 +195,7 @@ def _highway_run(seed: int, seconds: float = 60.0):
         t_end = s.t + seconds
         events = []
         while s.t < t_end and s.ended is None:
-            v = 25.0
-            if s.lead is not None and s.D < 50.0:  # a crude follower so cut-ins do not crash
-                v = max(0.0, min(25.0, s.lead.v + (s.D - 30.0) / 5.0))
-            w.apply(command(v))
+            w.apply(command(follow(s, 25.0)))
             events += w.step()
             s = w.observe()
         return [
@@ -203,16 +213,22 @@ def test_highway_merge_cut_ins_are_seeded_and_deterministic():
 
 
 def test_reset_seed_overrides_constructor_seed():
-    w = SumoWorld(cfg("highway_merge"), seed=1)
+    w = SumoWorld(cfg("highway_merge"), seed=1, dt=0.1)
     assert w.sumo_args()[-2:] == ["--seed", "1"]
     assert w.sumo_args(seed=5)[-2:] == ["--seed", "5"]
-    s5 = w.reset(seed=5)
-    ids5 = sorted(libsumo.vehicle.getIDList())
-    w.close()
-    s1 = w.reset()
-    ids1 = sorted(libsumo.vehicle.getIDList())
-    w.close()
-    assert (ids5, s5.lead and s5.lead.id) != (ids1, s1.lead and s1.lead.id)
+
+    def traffic(seed):
+        w.reset(seed=seed)
+        for _ in range(200):
+            w.apply(None)
+            w.step()
+        vh = libsumo.vehicle
+        state = sorted((v, round(vh.getLanePosition(v), 6)) for v in vh.getIDList())
+        w.close()
+        return state
+
+    assert traffic(5) == traffic(5)
+    assert traffic(5) != traffic(None)  # None: the constructor's seed 1
 
 
 def test_sumo_acc_baseline_follows_the_lead_in_paper():
@@ -255,3 +271,29 @@ def test_import_is_light_and_stdout_stays_clean():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout == ""
+
+
+def test_scripted_lead_follows_the_profile_exactly():
+    """emergency_brake: 30 m/s, then −8 m/s² from t = 5 s to a stop (paper-style scripted lead)."""
+    with SumoWorld(cfg("emergency_brake")) as w:
+        s = w.reset()
+        while s.t < 12.0:
+            w.apply(command(follow(s, 30.0)))
+            w.step()
+            s = w.observe()
+            assert s.ended is None
+            lead_v = libsumo.vehicle.getSpeed("lead")
+            expected = min(30.0, max(0.0, 30.0 - 8.0 * (s.t - 5.0)))
+            assert lead_v == pytest.approx(expected, abs=1e-9)
+            if 5.05 < s.t < 8.7:
+                assert libsumo.vehicle.getAcceleration("lead") == pytest.approx(-8.0, abs=1e-6)
+
+
+def test_bad_commands_are_refused():
+    with SumoWorld(cfg("paper")) as w:
+        w.reset()
+        with pytest.raises(WorldError, match=re.escape("commanded ego speed must be finite")):
+            w.apply(command(float("nan")))
+        w.apply(command(-0.5))  # a follower that would roll back stops
+        w.step()
+        assert w.observe().ego_v == 0.0
