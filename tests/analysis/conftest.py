@@ -1,0 +1,120 @@
+"""Real logs from real runs, a raw MCAP reader for independent numbers, and the CLI runner."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import pytest
+import typer
+from mcap.reader import make_reader
+from typer.testing import CliRunner, Result
+
+from bas_acc.cli_logs import LOG_COMMANDS
+from bas_acc.cosim.run import resolve_run_config, run
+from bas_acc.log import Recorder
+
+TAU = 1.8  # [s] the paper's time headway, the default of every run here
+
+
+def _app() -> typer.Typer:
+    app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+    for name, fn in LOG_COMMANDS.items():
+        app.command(name)(fn)
+    return app
+
+
+@pytest.fixture(scope="session")
+def cli() -> Callable[..., Result]:
+    """``cli("check", path, ...)``: run a log command as the console script would."""
+    app = _app()
+    runner = CliRunner()
+
+    def invoke(*args: Any) -> Result:
+        return runner.invoke(app, [str(a) for a in args], catch_exceptions=False)
+
+    return invoke
+
+
+@pytest.fixture(scope="session")
+def logs_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("logs")
+
+
+@pytest.fixture(scope="session")
+def pid_log(logs_dir: Path) -> Path:
+    """The paper scenario under plain PID (no barrier): it violates the headway."""
+    path = logs_dir / "pid.mcap"
+    run(resolve_run_config(controller="pid", duration=60.0), out=path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def pidb_log(logs_dir: Path) -> Path:
+    """The paper scenario under PIDB with the paper's gains K2: safe throughout."""
+    path = logs_dir / "pidb-k2.mcap"
+    run(resolve_run_config(controller="pidb", gains="K2", duration=60.0), out=path)
+    return path
+
+
+def raw_messages(path: Path, topic: str) -> list[tuple[int, dict[str, Any]]]:
+    """``(log_time_ns, message)`` of ``topic``, read with mcap's own reader and json."""
+    with path.open("rb") as f:
+        return [
+            (m.log_time, json.loads(m.data))
+            for _, _, m in make_reader(f).iter_messages(topics=[topic])
+        ]
+
+
+@pytest.fixture(scope="session")
+def raw() -> Callable[[Path, str], list[tuple[int, dict[str, Any]]]]:
+    return raw_messages
+
+
+def write_steps(
+    path: Path,
+    steps: Sequence[dict[str, float | None]],
+    events: Sequence[tuple[float, str, dict[str, Any]]] = (),
+    dt: float = 0.1,
+) -> Path:
+    """A log written with the Recorder from ``steps`` (``t``, ``D``, ``v``; ``D=None``: no lead)."""
+    rec = Recorder(path, {"tau_d": TAU, "dt": dt}).start()
+    pending = sorted(events, key=lambda e: e[0])
+    for s in steps:
+        t, D, v = float(s["t"]), s["D"], float(s["v"])  # type: ignore[arg-type]
+        while pending and pending[0][0] <= t + 1e-9:
+            rec.event(*pending.pop(0))
+        rec.record_step(
+            t,
+            ego_x=v * t,
+            ego_v=v,
+            ego_a=0.0,
+            ego_F=0.0,
+            lead_id="lead" if D is not None else None,
+            lead_x=v * t + D if D is not None else None,
+            lead_v=v if D is not None else None,
+            lead_a=0.0 if D is not None else None,
+            D=D,
+            time_headway=D / v if D is not None else None,
+            h=D - TAU * v if D is not None else None,
+            z=None,
+            beta=None,
+            u=0.0,
+            F_cmd=0.0,
+            a_cmd=0.0,
+            saturated=False,
+            d_actuator=0.0,
+            d_sensor_D=0.0,
+            d_sensor_v=0.0,
+        )
+    for e in pending:
+        rec.event(*e)
+    rec.finish()
+    return path
+
+
+@pytest.fixture(scope="session")
+def steps_log() -> Callable[..., Path]:
+    return write_steps

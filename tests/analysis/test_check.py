@@ -1,0 +1,177 @@
+"""`bas-acc check`: verdicts recomputed independently from the raw MCAP messages."""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import xmlschema
+from mcap.writer import Writer
+
+from bas_acc.analysis import check_headway
+from bas_acc.log import read_log
+
+XSD = Path(__file__).parent / "data" / "junit-10.xsd"
+TAU = 1.8  # [s]
+
+
+def independent_h(raw, path: Path, tau: float = TAU) -> list[tuple[float, float, float]]:
+    """``(t, h, D)`` per gap message, h = D − τ·v with v from the ego message at the same time."""
+    v_at = {ns: m["v"] for ns, m in raw(path, "/ego/state")}
+    return [(ns / 1e9, m["D"] - tau * v_at[ns], m["D"]) for ns, m in raw(path, "/acc/gap")]
+
+
+def field(line: str, name: str) -> float:
+    return float(re.search(rf"\b{name}=(-?[0-9.]+)", line).group(1))
+
+
+def test_pid_log_fails_at_the_first_h_le_0(cli, pid_log, raw):
+    hs = independent_h(raw, pid_log)
+    first = next(t for t, h, _ in hs if h <= 0)
+    res = cli("check", pid_log)
+    assert res.exit_code == 1
+    (line,) = res.stdout.splitlines()
+    assert line.startswith(f"FAIL {pid_log} ")
+    assert field(line, "first") == pytest.approx(first, abs=0.005)
+    assert field(line, "min_h") == pytest.approx(min(h for _, h, _ in hs), abs=5e-4)
+    check = check_headway(read_log(pid_log))
+    assert check.counted[0].start_s == pytest.approx(first, abs=1e-9)
+    assert 5.0 < first < 30.0  # the PID overshoots into the unsafe set well before the end
+
+
+def test_pidb_k2_log_passes(cli, pidb_log, raw):
+    hs = independent_h(raw, pidb_log)
+    assert min(h for _, h, _ in hs) > 0
+    res = cli("check", pidb_log)
+    assert res.exit_code == 0, res.output
+    (line,) = res.stdout.splitlines()
+    assert line == f"PASS {pidb_log} min_h={min(h for _, h, _ in hs):.3f}m"
+
+
+def test_several_logs_one_line_each_and_exit_1(cli, pid_log, pidb_log):
+    res = cli("check", pidb_log, pid_log)
+    assert res.exit_code == 1
+    lines = res.stdout.splitlines()
+    assert [ln.split()[:2] for ln in lines] == [["PASS", str(pidb_log)], ["FAIL", str(pid_log)]]
+
+
+def test_tau_overrides_the_runs_headway(cli, pidb_log, raw):
+    tau = 2.5
+    hs = independent_h(raw, pidb_log, tau)
+    first = next(t for t, h, _ in hs if h <= 0)
+    res = cli("check", pidb_log, "--tau", tau)
+    assert res.exit_code == 1
+    assert field(res.stdout, "first") == pytest.approx(first, abs=0.005)
+
+
+def test_min_gap_counts_a_short_gap(cli, pidb_log, raw):
+    min_D = min(D for _, _, D in independent_h(raw, pidb_log))
+    assert cli("check", pidb_log, "--min-gap", min_D - 0.5).exit_code == 0
+    res = cli("check", pidb_log, "--min-gap", min_D + 0.5)
+    assert res.exit_code == 1
+    assert res.stdout.startswith("FAIL")
+
+
+def cut_in(steps_log, path: Path, start: float, length: float, change_at: float | None):
+    """10 s at v = 10 m/s, D = 30 m (h = 12 m), except D = 15 m (h = −3 m) for ``length`` s."""
+    steps = []
+    for i in range(100):
+        t = round(i * 0.1, 10)
+        D = 15.0 if start - 1e-9 <= t < start + length - 1e-9 else 30.0
+        steps.append({"t": t, "D": D, "v": 10.0})
+    events = [] if change_at is None else [(change_at, "lead_changed", {"lead": "cutter"})]
+    return steps_log(path, steps, events)
+
+
+@pytest.mark.parametrize(
+    ("length", "change_at", "grace", "passes"),
+    [
+        (0.5, 3.0, 1.0, True),  # cut-in at the lead change, cleared within the grace
+        (0.5, 2.95, 1.0, True),  # lead change within one step before the violation
+        (0.5, 3.0, 0.0, False),  # no grace
+        (0.5, 3.0, 0.4, False),  # grace shorter than the violation
+        (2.0, 3.0, 1.0, False),  # too long: the controller did not recover in time
+        (0.5, 2.8, 1.0, False),  # two steps after the lead change: the controller's doing
+        (0.5, None, 1.0, False),  # no lead change at all
+    ],
+)
+def test_grace_after_a_lead_change(cli, steps_log, tmp_path, length, change_at, grace, passes):
+    path = cut_in(steps_log, tmp_path / "cut-in.mcap", 3.0, length, change_at)
+    res = cli("check", path, "--grace", grace)
+    assert res.exit_code == (0 if passes else 1), res.output
+    line = res.stdout.strip()
+    if passes:
+        assert line == f"PASS {path} min_h=-3.000m excused=1"
+    else:
+        assert field(line, "first") == 3.0
+        assert field(line, "duration") == pytest.approx(length)
+
+
+def test_bad_inputs_exit_2_with_one_line(cli, tmp_path, steps_log, pidb_log):
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    text = tmp_path / "notes.mcap"
+    text.write_text("not an MCAP file\n")
+    no_gap = steps_log(
+        tmp_path / "no-lead.mcap", [{"t": i * 0.1, "D": None, "v": 10.0} for i in range(20)]
+    )
+    no_ego = tmp_path / "no-ego.mcap"
+    with no_ego.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema("bas_acc.Gap", "jsonschema", b"{}")
+        cid = w.register_channel("/acc/gap", "json", sid)
+        for i in range(10):
+            w.add_message(
+                cid,
+                i * 10**8,
+                b'{"t":%.1f,"D":30.0,"time_headway":3.0,"h":12.0}' % (i * 0.1),
+                i * 10**8,
+            )
+        w.finish()
+    cases = {
+        tmp_path / "missing.mcap": "no such file",
+        empty: "empty",
+        text: "not an MCAP file",
+        no_gap: "has no /acc/gap messages",
+        no_ego: "has no /ego/state messages",
+    }
+    for path, words in cases.items():
+        res = cli("check", path)
+        assert res.exit_code == 2, (path, res.output)
+        assert res.stdout == ""
+        (line,) = res.stderr.splitlines()
+        assert line.startswith("error: ") and words in line, line
+    # a bad file among good ones: exit 2, the good one still judged
+    res = cli("check", pidb_log, text)
+    assert res.exit_code == 2
+    assert res.stdout.startswith("PASS")
+    # bad options
+    for args in (["--tau", "-1"], ["--grace", "-0.5"], ["--min-gap", "-2"]):
+        res = cli("check", pidb_log, *args)
+        assert res.exit_code == 2
+        assert len(res.stderr.splitlines()) == 1
+
+
+def test_junit_report_validates_one_testcase_per_log(cli, pid_log, pidb_log, raw, tmp_path):
+    report = tmp_path / "check.xml"
+    text = tmp_path / "notes.mcap"
+    text.write_text("hello\n")
+    res = cli("check", pid_log, pidb_log, "--junit", report)
+    assert res.exit_code == 1
+    xmlschema.XMLSchema(XSD).validate(report)
+    cases = ET.parse(report).getroot().findall(".//testcase")
+    assert [c.get("name") for c in cases] == [str(pid_log), str(pidb_log)]
+    first = next(t for t, h, _ in independent_h(raw, pid_log) if h <= 0)
+    (failure,) = cases[0].findall("failure")
+    assert f"headway violated at t={first:.2f} s" in failure.get("message")
+    assert pid_log.name in failure.get("message")
+    assert list(cases[1]) == []
+    # an unreadable log is an <error>, still valid
+    res = cli("check", pidb_log, text, "--junit", report)
+    assert res.exit_code == 2
+    xmlschema.XMLSchema(XSD).validate(report)
+    cases = ET.parse(report).getroot().findall(".//testcase")
+    assert [len(c.findall("error")) for c in cases] == [0, 1]

@@ -1,0 +1,63 @@
+"""`bas-acc export`: one row per control step, `/topic.field` columns, events on their own."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+
+def test_csv_has_one_row_per_control_step(cli, pid_log, raw, tmp_path):
+    out = tmp_path / "pid.csv"
+    res = cli("export", pid_log, "--format", "csv", "-o", out)
+    assert res.exit_code == 0, res.output
+    assert res.stdout.split() == [str(out), str(tmp_path / "pid.events.csv")]
+    table = pacsv.read_csv(out)
+    control = raw(pid_log, "/acc/control")
+    assert table.num_rows == len(control)
+    for name in (
+        "t",
+        "/ego/state.v",
+        "/lead/state.v",
+        "/lead/state.id",
+        "/acc/gap.D",
+        "/acc/gap.h",
+        "/acc/bas.z",
+        "/acc/control.a_cmd",
+        "/acc/control.saturated",
+        "/disturbance.actuator",
+    ):
+        assert name in table.column_names
+    t = table["t"].to_numpy()
+    gap = raw(pid_log, "/acc/gap")
+    ns, msg = gap[777]
+    row = int(np.flatnonzero(np.rint(t * 1e9) == ns)[0])
+    assert table["/acc/gap.D"][row].as_py() == pytest.approx(msg["D"], rel=1e-12)
+    assert table["/acc/control.u"][row].as_py() == pytest.approx(control[row][1]["u"], rel=1e-12)
+    assert table["/lead/state.id"][row].as_py() == "lead"
+    events = pacsv.read_csv(tmp_path / "pid.events.csv")
+    raw_events = [m for _, m in raw(pid_log, "/events")]
+    assert events["kind"].to_pylist() == [e["kind"] for e in raw_events]
+    assert json.loads(events["detail"][0].as_py()) == raw_events[0]["detail"]
+
+
+def test_parquet_from_suffix_and_empty_cells_without_lead(cli, steps_log, tmp_path):
+    steps = [{"t": i * 0.1, "D": None if 10 <= i < 15 else 30.0, "v": 10.0} for i in range(30)]
+    log = steps_log(tmp_path / "gap.mcap", steps, [(1.5, "lead_changed", {"lead": "b"})])
+    out = tmp_path / "gap.parquet"
+    res = cli("export", log, "-o", out)
+    assert res.exit_code == 0, res.output
+    table = pq.read_table(out)
+    assert table.num_rows == 30
+    D = table["/acc/gap.D"].to_pylist()
+    assert D[9] == 30.0 and D[10:15] == [None] * 5 and D[15] == 30.0
+    assert table["/lead/state.id"].to_pylist()[12] is None
+    assert table.schema.field("/acc/control.saturated").type == "bool"
+    events = pq.read_table(tmp_path / "gap.events.parquet")
+    assert events["kind"].to_pylist() == ["lead_changed"]
+    res = cli("export", log, "-o", tmp_path / "gap.xlsx")
+    assert res.exit_code == 2
+    assert res.stderr.startswith("error: format must be csv or parquet")

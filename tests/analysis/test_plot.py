@@ -1,0 +1,44 @@
+"""`bas-acc plot`: a valid PNG of sensible size, several runs overlaid."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+from PIL import Image
+
+
+def test_plot_two_runs_writes_a_png(cli, pid_log, pidb_log, tmp_path):
+    out = tmp_path / "runs.png"
+    res = cli("plot", pid_log, pidb_log, "-o", out)
+    assert res.exit_code == 0, res.output
+    assert res.stdout.strip() == str(out)
+    with Image.open(out) as img:
+        img.verify()
+    with Image.open(out) as img:
+        assert img.format == "PNG"
+        assert img.width >= 1000 and img.height >= 1000
+        pixels = np.asarray(img.convert("RGB"))
+    assert out.stat().st_size > 50_000
+    # not a blank canvas: many distinct colours (lines, shading, text)
+    assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 200
+
+
+def test_plot_one_run_and_other_formats(cli, pidb_log, tmp_path):
+    assert cli("plot", pidb_log, "-o", tmp_path / "one.svg").exit_code == 0
+    assert (tmp_path / "one.svg").read_text().lstrip().startswith("<?xml")
+    res = cli("plot", pidb_log, "-o", tmp_path / "one.gif")
+    assert res.exit_code == 2
+    assert res.stderr.startswith("error: output must end in .png")
+    res = cli("plot", pidb_log, "-o", tmp_path / "nowhere" / "x.png")
+    assert res.exit_code == 2
+
+
+def test_importing_analysis_does_not_import_matplotlib():
+    code = (
+        "import sys, bas_acc.analysis, bas_acc.cli_logs; "
+        "print(sorted(m for m in ('matplotlib', 'pyarrow', 'junitparser') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
