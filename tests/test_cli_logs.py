@@ -1,0 +1,51 @@
+"""bas_acc.cli_logs: the four commands as plain typer functions, light to import."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import typer
+from typer.testing import CliRunner
+
+from bas_acc.cli_logs import LOG_COMMANDS, check_cmd, export_cmd, inspect_cmd, plot_cmd
+
+
+def test_commands_register_on_any_typer_app():
+    assert LOG_COMMANDS == {
+        "inspect": inspect_cmd,
+        "check": check_cmd,
+        "plot": plot_cmd,
+        "export": export_cmd,
+    }
+    app = typer.Typer()
+    for name, fn in LOG_COMMANDS.items():
+        app.command(name)(fn)
+    runner = CliRunner()
+    for name, words in {
+        "inspect": "--json",
+        "check": "--junit",
+        "plot": "--out",
+        "export": "--format",
+    }.items():
+        res = runner.invoke(app, [name, "--help"])
+        assert res.exit_code == 0, res.output
+        assert words in res.stdout
+
+
+def test_missing_argument_is_a_usage_error_exit_2():
+    app = typer.Typer()
+    for name, fn in LOG_COMMANDS.items():
+        app.command(name)(fn)
+    assert CliRunner().invoke(app, ["check"]).exit_code == 2
+    assert CliRunner().invoke(app, ["plot", "x.mcap"]).exit_code == 2  # no -o
+
+
+def test_import_is_light():
+    code = (
+        "import sys, bas_acc.cli_logs; "
+        "print(sorted(m for m in ('matplotlib', 'pyarrow', 'junitparser', 'mcap', 'rich')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
