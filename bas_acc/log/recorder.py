@@ -49,6 +49,8 @@ DEFAULT_TAU_D = 1.8  # [s] zone length factor when run_config has no "tau_d"
 
 _OPT = orjson.OPT_SERIALIZE_NUMPY
 _dumps = orjson.dumps
+_NO_BARRIER = b',"z":null,"beta":null}'
+_NO_DISTURBANCE = b',"actuator":0.0,"sensor_D":0.0,"sensor_v":0.0}'
 
 
 def writer_options() -> MCAPWriteOptions:
@@ -254,7 +256,10 @@ class Recorder:
             self._gap(
                 _dumps({"t": t, "D": D, "time_headway": time_headway, "h": h}, option=_OPT), ns
             )
-        self._bas(_dumps({"t": t, "z": z, "beta": beta}, option=_OPT), ns)
+        if z is None and beta is None:  # controllers without a barrier: skip building a dict
+            self._bas(b'{"t":' + _dumps(t, None, _OPT) + _NO_BARRIER, ns)
+        else:
+            self._bas(_dumps({"t": t, "z": z, "beta": beta}, option=_OPT), ns)
         self._control(
             _dumps(
                 {
@@ -268,13 +273,21 @@ class Recorder:
             ),
             ns,
         )
-        self._disturbance(
-            _dumps(
-                {"t": t, "actuator": d_actuator, "sensor_D": d_sensor_D, "sensor_v": d_sensor_v},
-                option=_OPT,
-            ),
-            ns,
-        )
+        if d_actuator == 0.0 and d_sensor_D == 0.0 and d_sensor_v == 0.0:  # the common case
+            self._disturbance(b'{"t":' + _dumps(t, None, _OPT) + _NO_DISTURBANCE, ns)
+        else:
+            self._disturbance(
+                _dumps(
+                    {
+                        "t": t,
+                        "actuator": d_actuator,
+                        "sensor_D": d_sensor_D,
+                        "sensor_v": d_sensor_v,
+                    },
+                    option=_OPT,
+                ),
+                ns,
+            )
         self._last_ns = ns
         if ns >= self._next_scene_ns:
             self._scene(
