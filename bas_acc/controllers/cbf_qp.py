@@ -131,12 +131,16 @@ class CBFQP:
         g = params.g
         self._a_max = self.c_a * g  # [m/s²] = F_max / M
         self._a_min = -self.c_d * g
-        # x = [F/M, δ]; cost (F/M − F_r/M)² + p_sc δ²
-        self._P = np.array([[2.0, 0.0], [0.0, 2.0 * self.p_sc]])
+        from scipy.sparse import csc_matrix
+
+        # x = [F/M, δ]; cost (F/M − F_r/M)² + p_sc δ². CSC matrices with a fixed
+        # sparsity pattern, updated in place through .data (qpsolvers would otherwise
+        # convert dense matrices on every call): G.data = [clf_a, cbf_c, 1, -1, -1].
+        self._P = csc_matrix(np.array([[2.0, 0.0], [0.0, 2.0 * self.p_sc]]))
         self._q = np.zeros(2)
-        self._G = np.array([[0.0, -1.0], [0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
+        self._G = csc_matrix(np.array([[1.0, -1.0], [1.0, 0.0], [1.0, 0.0], [-1.0, 0.0]]))
         self._h = np.zeros(4)
-        self._G_free = self._G[[0, 2, 3]]
+        self._G_free = csc_matrix(np.array([[1.0, -1.0], [1.0, 0.0], [-1.0, 0.0]]))
         self._h_free = np.zeros(3)
         self.infeasible_steps = 0
         self._last: dict[str, float | None] = {"h": None, "delta": None, "V": None}
@@ -182,14 +186,14 @@ class CBFQP:
         cbf = self.safety_function(obs)
         if cbf is None:
             G, hv = self._G_free, self._h_free
-            G[0, 0] = clf_a
+            G.data[0] = clf_a
             hv[0], hv[1], hv[2] = clf_rhs, self._a_max, -self._a_min
             h_val = None
         else:
             h_val, c, r = cbf
             G, hv = self._G, self._h
-            G[0, 0] = clf_a
-            G[1, 0] = c  # ḣ + γ (h − margin) ≥ 0  ⇔  c·a ≤ r + γ (h − margin)
+            G.data[0] = clf_a
+            G.data[1] = c  # ḣ + γ (h − margin) ≥ 0  ⇔  c·a ≤ r + γ (h − margin)
             hv[0], hv[1] = clf_rhs, r + self.cbf_rate * (h_val - self.margin)
             hv[2], hv[3] = self._a_max, -self._a_min
         x = None
