@@ -644,6 +644,12 @@ class DisturbanceSet:
         """Actuator [N/s], sensor gap [m] and sensor speed [m/s] disturbances at ``t`` [s]."""
         raise NotImplementedError  # replaced per instance by a specialized closure
 
+    def __reduce__(self) -> tuple[object, ...]:  # picklable for process pools: rebuilt
+        return (_rebuild, (self.specs, self.seed, self.dt))
+
+    def __repr__(self) -> str:
+        return f"DisturbanceSet({list(self.specs)!r}, seed={self.seed}, dt={self.dt})"
+
     def sup_norms(self) -> dict[str, float]:
         """‖d‖∞ per signal channel in its unit (lead excluded; sums are upper bounds)."""
         out: dict[str, float] = {}
@@ -673,6 +679,10 @@ class DisturbanceSet:
                 entry["u_sup_norm_bound"] = 2.0 * cd.sup_norm / self.dt  # type: ignore[operator]
             out.append(entry)
         return out
+
+
+def _rebuild(specs: tuple[str, ...], seed: int, dt: float | None) -> DisturbanceSet:
+    return DisturbanceSet(specs, seed=seed, dt=dt)
 
 
 def _sum(fs: list[Callable[[float], float]], t: float) -> float:

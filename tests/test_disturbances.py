@@ -1,5 +1,6 @@
 import json
 import math
+import pickle
 import re
 
 import numpy as np
@@ -20,7 +21,7 @@ from bas_acc.errors import ConfigError
 from bas_acc.lead.scripted import Brake, Constant
 from bas_acc.vehicle import FollowerState, step_follower
 
-FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 GRID = np.arange(0, 20001) * 0.001  # 0 .. 20 s, dense
 
 # ------------------------------------------------------------------ strategies
@@ -184,6 +185,13 @@ def test_other_channels_and_biases_leave_a_realization_unchanged():
     assert np.allclose(big, 10 * base, rtol=1e-15, atol=0)
 
 
+def test_a_set_pickles_to_the_same_realization():
+    ds = make_disturbance(["sensor_v:gauss(sigma=0.2, clip=0.5, hold=0.05)"], seed=11, dt=0.01)
+    again = pickle.loads(pickle.dumps(ds))
+    t = np.arange(0, 5, 0.01)
+    assert np.array_equal(samples(ds, t), samples(again, t))
+
+
 def test_hold_zero_means_one_draw_per_control_step():
     ds = make_disturbance(["actuator:uniform(amp=1)"], seed=3, dt=0.02)
     assert ds.describe()[0]["terms"][0]["hold"] == 0.02
@@ -258,6 +266,21 @@ def test_brake_lowers_the_speed_at_the_right_time_and_keeps_it_nonnegative():
         v, _ = both.speed_accel(x)
         assert 0.0 <= v <= Brake(v=30, decel=8, at=10, hold=5).speed_accel(x)[0]
     assert "lead:brake(at=12, decel=3, hold=1, accel=2)" in both.spec
+
+
+def test_analytic_world_drives_a_perturbed_lead():
+    from bas_acc.cosim.analytic import AnalyticWorld
+
+    lead = perturb_lead(Constant(v=20.0), ["lead:brake(at=5, decel=4, hold=2)"])
+    world = AnalyticWorld(initial=(20.0, 0.0, 100.0), lead=lead, dt=0.01)
+    snap = world.reset()
+    for _ in range(3000):
+        world.apply(FollowerState(0.0, 0.0, 0.0))
+        world.step()
+        snap = world.observe()
+    # cruise 5 s, stop from 20 m/s at 4 m/s², stand 2 s, back at 2 m/s², cruise to T = 30 s
+    closed = 20 * 5 + 20**2 / (2 * 4) + 20**2 / (2 * 2) + 20 * (30 - 22)
+    assert snap.lead.x - 100.0 == pytest.approx(closed, abs=1e-6)
 
 
 def test_brake_distance_matches_closed_form():
