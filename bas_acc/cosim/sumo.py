@@ -26,8 +26,10 @@ import contextlib
 import dataclasses
 import enum
 import math
+import os
 import re
 import shutil
+import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -164,6 +166,34 @@ def _sumocfg_begin(sumocfg: Path) -> float:
         return 0.0
 
 
+_PRECHECKED: set[tuple[str, tuple[float, ...]]] = set()
+
+
+def _precheck(sumocfg: Path) -> None:
+    """Load ``sumocfg`` in a ``sumo`` subprocess; :class:`ConfigError` if SUMO fails or crashes."""
+    files = (sumocfg, *sumocfg_inputs(sumocfg))
+    key = (str(sumocfg), tuple(f.stat().st_mtime for f in files))
+    if key in _PRECHECKED:
+        return
+    binary = sumo_binary("sumo")
+    env = {**os.environ, "SUMO_HOME": str(binary.parent.parent)}
+    cmd = [str(binary), "-c", str(sumocfg), "--end", str(_sumocfg_begin(sumocfg))]
+    cmd += ["--no-step-log", "true", "--duration-log.disable", "true", "--no-warnings", "true"]
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise ConfigError(f"cannot check {sumocfg.name} with {binary}: {exc}") from None
+    if out.returncode != 0:
+        text = out.stderr + out.stdout
+        why = ""
+        if "Error: " in text:
+            why = " ".join(text[text.find("Error: ") + 7 :].split())
+        elif out.returncode < 0:
+            why = f"SUMO crashed (signal {-out.returncode}) loading it"
+        raise ConfigError(f"SUMO cannot load {sumocfg.name}: {why or out.returncode}")
+    _PRECHECKED.add(key)
+
+
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
     return text or type(exc).__name__
@@ -195,6 +225,10 @@ class SumoWorld:
         Look-ahead for ``vehicle.getLeader`` [m] (SUMO also scans the rest of ego's lane).
     depart_timeout
         How long after its listed depart time ego may wait for insertion [s].
+    precheck
+        Load the config once in a ``sumo`` subprocess first (cached per config and
+        file times): SUMO 1.28 segfaults on some bad inputs (e.g. an empty ``<net/>``),
+        which in-process would kill the run and its log.
     """
 
     _open: ClassVar[SumoWorld | None] = None
@@ -212,6 +246,7 @@ class SumoWorld:
         scenario: Scenario | None = None,
         leader_range: float = 1000.0,
         depart_timeout: float = 60.0,
+        precheck: bool = True,
     ) -> None:
         path = Path(config_path)
         if not path.is_file():
@@ -235,6 +270,16 @@ class SumoWorld:
         self.ego_id = ego_id if ego_id is not None else default_ego
         self.begin = _sumocfg_begin(self.config_path)
 
+        for needed in sumocfg_inputs(self.config_path):
+            if not needed.is_file():
+                raise ConfigError(f"{self.config_path.name} names a missing file: {needed}")
+            try:
+                for _ in ET.iterparse(needed):
+                    pass
+            except ET.ParseError as exc:
+                raise ConfigError(f"malformed XML in {needed}: {exc}") from None
+        if precheck:
+            _precheck(self.config_path)
         route_files = sumocfg_inputs(self.config_path, kinds=("route-files", "additional-files"))
         routes = read_routes(route_files)
         if self.ego_id not in routes.vehicles:
@@ -315,11 +360,18 @@ class SumoWorld:
         try:
             ls.start([*self.sumo_args(seed), "--error-log", str(log_path)])
         except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
+            with contextlib.suppress(Exception):
+                ls.close()
+            text = log_path.read_text(errors="replace")
             shutil.rmtree(self._logdir, ignore_errors=True)
             self._logdir = None
-            raise WorldFatalError(
-                f"SUMO failed to start {self.config_path.name}: {_one_line(exc)}"
-            ) from None
+            first_error = text[text.find("Error: ") :] if "Error: " in text else ""
+            why = " ".join(first_error.split("Error: ", 2)[1].split()) if first_error else ""
+            if not why:
+                why = _one_line(exc)
+                if why == "Process Error":
+                    why += " (SUMO wrote the reason to stderr)"
+            raise WorldError(f"SUMO failed to start {self.config_path.name}: {why}") from None
         SumoWorld._open = self
         self._ls = ls
         self._log = log_path.open(encoding="utf-8", errors="replace")

@@ -297,3 +297,31 @@ def test_bad_commands_are_refused():
         w.apply(command(-0.5))  # a follower that would roll back stops
         w.step()
         assert w.observe().ego_v == 0.0
+
+
+def test_broken_inputs(tmp_path):
+    folder = tmp_path / "broken"
+    shutil.copytree(SCENARIO_ROOT / "paper", folder)
+    net = folder / "paper.net.xml"
+    net.rename(folder / "moved.net.xml")
+    with pytest.raises(ConfigError, match=re.escape("paper.sumocfg names a missing file:")):
+        SumoWorld(folder / "paper.sumocfg")
+    net.write_text("<net><garbage")  # libsumo itself would segfault on this
+    with pytest.raises(ConfigError, match=re.escape(f"malformed XML in {net}")):
+        SumoWorld(folder / "paper.sumocfg")
+    net.write_text("<net/>")  # well-formed, but SUMO 1.28 segfaults on it
+    with pytest.raises(
+        ConfigError, match=re.escape("SUMO cannot load paper.sumocfg: SUMO crashed")
+    ):
+        SumoWorld(folder / "paper.sumocfg")
+    rou = folder / "paper.rou.xml"
+    net.write_text((SCENARIO_ROOT / "paper" / "paper.net.xml").read_text())
+    rou.write_text(rou.read_text().replace('edges="road"', 'edges="nowhere"'))
+    with pytest.raises(ConfigError, match=re.escape("SUMO cannot load paper.sumocfg: ")):
+        SumoWorld(folder / "paper.sumocfg")
+    w = SumoWorld(folder / "paper.sumocfg", precheck=False)
+    with pytest.raises(WorldError, match=re.escape("SUMO failed to start paper.sumocfg")):
+        w.reset()
+    assert SumoWorld._open is None
+    with SumoWorld(cfg("paper")) as ok:  # the process can go on
+        assert ok.reset().D == 150.0
