@@ -9,7 +9,7 @@
 Runs are interleaved and repeated; the minimum is the least noisy figure on a
 shared machine, the median is printed too. Usage::
 
-    python bench/loop_writer.py [--steps 10000] [--repeats 5]
+    python bench/loop_writer.py [--steps 10000] [--repeats 5] [--compression zstd|lz4|none]
 """
 
 from __future__ import annotations
@@ -83,6 +83,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     args = parser.parse_args()
     runs: dict[str, list[float]] = {"floor": [], "recorder": [], "mcap_python": []}
     sizes: dict[str, int] = {}
@@ -91,17 +92,20 @@ def main() -> None:
             for name, fn in (
                 ("floor", write_floor),
                 ("recorder", write_recorder),
-                ("mcap_python", write_mcap_python),
             ):
                 p = Path(tmp) / f"{name}.mcap"
-                runs[name].append(fn(p, args.steps))
+                runs[name].append(fn(p, args.steps, compression=args.compression))
                 sizes[name] = p.stat().st_size
+            p = Path(tmp) / "mcap_python.mcap"
+            runs["mcap_python"].append(write_mcap_python(p, args.steps))
+            sizes["mcap_python"] = p.stat().st_size
     print(f"{args.steps} steps at dt={DT} s (6 JSON messages/step + /scene at 10 Hz), "
-          f"{args.repeats} interleaved repeats; µs/step min (median), file size")  # fmt: skip
+          f"{args.repeats} interleaved repeats, {args.compression} chunks; "
+          "µs/step min (median), file size")  # fmt: skip
     labels = {
         "floor": "(a) floor: foxglove-sdk writer, pre-encoded",
         "recorder": "(b) Recorder.record_step",
-        "mcap_python": "(c) pure-Python mcap writer, pre-encoded",
+        "mcap_python": "(c) pure-Python mcap writer, pre-encoded, zstd",
     }
     for name, label in labels.items():
         v = runs[name]

@@ -85,7 +85,9 @@ def step_messages(s: dict[str, object]) -> list[tuple[str, bytes]]:
     return [(topic, orjson.dumps(body)) for topic, body in bodies.items()]
 
 
-def write_floor(path: str | os.PathLike[str], n_steps: int, dt: float = DT) -> float:
+def write_floor(
+    path: str | os.PathLike[str], n_steps: int, dt: float = DT, compression: str = "zstd"
+) -> float:
     """Write ``n_steps`` pre-encoded steps straight through the writer; return µs per step.
 
     The clock covers opening the file, every message, the once-a-second
@@ -101,7 +103,7 @@ def write_floor(path: str | os.PathLike[str], n_steps: int, dt: float = DT) -> f
     ]
     context = foxglove.Context()
     t0 = time.perf_counter()
-    writer = open_writer(Path(path), context)
+    writer = open_writer(Path(path), context, compression)
     logs = []
     for name, topic in TOPICS.items():
         schema = foxglove.Schema(
@@ -134,14 +136,16 @@ def write_floor(path: str | os.PathLike[str], n_steps: int, dt: float = DT) -> f
     return (time.perf_counter() - t0) / n_steps * 1e6
 
 
-def write_recorder(path: str | os.PathLike[str], n_steps: int, dt: float = DT) -> float:
+def write_recorder(
+    path: str | os.PathLike[str], n_steps: int, dt: float = DT, compression: str = "zstd"
+) -> float:
     """Write the same ``n_steps`` through :meth:`Recorder.record_step`; return µs per step."""
     steps = list(synthetic_steps(min(n_steps, _PREBUILT_STEPS), dt))
     times = [i * dt for i in range(n_steps)]
     n_pre = len(steps)
     kwargs = [{k: v for k, v in s.items() if k != "t"} for s in steps]
     t0 = time.perf_counter()
-    with Recorder(path, {"dt": dt, "tau_d": DEFAULT_TAU_D}) as rec:
+    with Recorder(path, {"dt": dt, "tau_d": DEFAULT_TAU_D}, compression=compression) as rec:
         record_step = rec.record_step
         for i in range(n_steps):
             record_step(times[i], **kwargs[i % n_pre])  # type: ignore[arg-type]

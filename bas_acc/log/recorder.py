@@ -40,6 +40,7 @@ __all__ = [
     "writer_options",
     "open_writer",
     "FLUSH_INTERVAL_NS",
+    "COMPRESSIONS",
     "DEFAULT_TAU_D",
 ]
 
@@ -53,27 +54,40 @@ _NO_BARRIER = b',"z":null,"beta":null}'
 _NO_DISTURBANCE = b',"actuator":0.0,"sensor_D":0.0,"sensor_v":0.0}'
 
 
-def writer_options() -> MCAPWriteOptions:
-    """Options of every bas_acc MCAP file: small zstd-1 chunks, single-threaded, with CRCs.
+COMPRESSIONS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 
-    zstd level 1 without worker threads measured fastest of the compressed
-    settings on two cores, at about a quarter of the uncompressed size.
+
+def writer_options(compression: str = "zstd") -> MCAPWriteOptions:
+    """Options of every bas_acc MCAP file: small single-threaded chunks with CRCs.
+
+    ``compression`` is ``zstd`` (level 1, the default: measured fastest of the
+    compressed settings on two cores, about a quarter of the raw size),
+    ``lz4`` or ``none`` (about 2x faster to write, 2.5x larger).
     """
+    if compression not in COMPRESSIONS:
+        raise ConfigError(
+            f"compression must be one of {sorted(COMPRESSIONS)}, got compression={compression!r}"
+        )
     return MCAPWriteOptions(
-        compression=MCAPCompression.Zstd,
-        compression_level=1,
+        compression=COMPRESSIONS[compression],
+        compression_level=1 if compression == "zstd" else 0,
         compression_threads=0,
         chunk_size=CHUNK_SIZE,
     )
 
 
-def open_writer(target: str | os.PathLike[str] | BinaryIO, context: foxglove.Context) -> MCAPWriter:
+def open_writer(
+    target: str | os.PathLike[str] | BinaryIO,
+    context: foxglove.Context,
+    compression: str = "zstd",
+) -> MCAPWriter:
     """Open a foxglove-sdk MCAP writer on ``target`` bound to ``context`` (overwrites a file)."""
+    options = writer_options(compression)
     if isinstance(target, (str, os.PathLike)):
         return foxglove.open_mcap(
-            Path(target), allow_overwrite=True, context=context, writer_options=writer_options()
+            Path(target), allow_overwrite=True, context=context, writer_options=options
         )
-    return foxglove.open_mcap(target, context=context, writer_options=writer_options())
+    return foxglove.open_mcap(target, context=context, writer_options=options)
 
 
 def _jsonable(value: object) -> object:
@@ -105,6 +119,8 @@ class Recorder:
     stream, which :meth:`finish` leaves open. ``run_config`` is the resolved
     configuration, written whole into the ``run`` metadata record; the files in
     ``attachments`` are attached; ``/scene`` is written at ``scene_hz`` [Hz].
+    ``compression`` is ``zstd`` (default), ``lz4`` or ``none`` (see
+    :func:`writer_options`).
     """
 
     __slots__ = (
@@ -112,6 +128,7 @@ class Recorder:
         "run_config",
         "attachments",
         "scene_hz",
+        "compression",
         "tau_d",
         "_config_json",
         "_context",
@@ -137,10 +154,14 @@ class Recorder:
         run_config: Mapping[str, object],
         attachments: Sequence[str | os.PathLike[str]] = (),
         scene_hz: float = 10.0,
+        *,
+        compression: str = "zstd",
     ) -> None:
         self.path = path
         self.run_config = run_config
         self.scene_hz = check_positive("scene_hz", scene_hz)
+        writer_options(compression)  # a bad choice fails here, before any simulation
+        self.compression = compression
         tau = run_config.get("tau_d", DEFAULT_TAU_D)
         self.tau_d = check_positive("run_config['tau_d']", tau)  # type: ignore[arg-type]
         try:
@@ -169,7 +190,7 @@ class Recorder:
         if self._state != "new":
             raise LogError(f"Recorder for {self._name()} was already started")
         self._context = foxglove.Context()
-        self._writer = open_writer(self.path, self._context)
+        self._writer = open_writer(self.path, self._context, self.compression)
         self._state = "recording"
         self._writer.write_metadata(RUN_METADATA, self._run_metadata())
         for p in self.attachments:
@@ -355,6 +376,7 @@ class Recorder:
             "orjson": _dist_version("orjson"),
             "numpy": _dist_version("numpy"),
             "scene_hz": repr(self.scene_hz),
+            "compression": self.compression,
         }
 
     def _name(self) -> str:

@@ -289,3 +289,25 @@ def test_bad_tau_in_config():
         match=re.escape("run_config['tau_d'] must be > 0, got run_config['tau_d']=-1.0"),
     ):
         Recorder("/tmp/never-written.mcap", {"tau_d": -1.0})
+
+
+def test_two_recorders_in_one_process_do_not_mix(tmp_path):
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    with Recorder(a, {"run": "a"}) as ra, Recorder(b, {"run": "b"}, compression="none") as rb:
+        for i in range(50):
+            s = trajectory(i)
+            t = s.pop("t")
+            ra.record_step(t, **s)
+            if i % 2:
+                rb.record_step(t, **s)
+    la, lb = read_log(a), read_log(b)
+    assert la.counts["/ego/state"] == 50 and lb.counts["/ego/state"] == 25
+    assert la.run_config == {"run": "a"} and lb.run_config == {"run": "b"}
+    assert lb.metadata["run"]["compression"] == "none"
+    np.testing.assert_array_equal(lb.topic("/ego/state")["t"], [i * DT for i in range(1, 50, 2)])
+
+
+def test_unknown_compression_fails_before_the_run():
+    message = "compression must be one of ['lz4', 'none', 'zstd'], got compression='gzip'"
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        Recorder("/tmp/never-written.mcap", CONFIG, compression="gzip")
