@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -175,3 +176,23 @@ def test_junit_report_validates_one_testcase_per_log(cli, pid_log, pidb_log, raw
     xmlschema.XMLSchema(XSD).validate(report)
     cases = ET.parse(report).getroot().findall(".//testcase")
     assert [len(c.findall("error")) for c in cases] == [0, 1]
+
+
+def test_a_violation_ends_where_the_lead_disappears(cli, steps_log, tmp_path):
+    # unsafe from 1.0 s, no lead from 1.5 s to 3.5 s, safe again after: 0.5 s of violation
+    steps = []
+    for i in range(50):
+        t = round(i * 0.1, 10)
+        D = (
+            15.0
+            if 1.0 <= t < 1.5 - 1e-9
+            else (None if t < 3.5 - 1e-9 and t >= 1.5 - 1e-9 else 30.0)
+        )
+        steps.append({"t": t, "D": D, "v": 10.0})
+    path = steps_log(tmp_path / "gone.mcap", steps)
+    res = cli("check", path)
+    assert res.exit_code == 1
+    assert field(res.stdout, "first") == 1.0
+    assert field(res.stdout, "duration") == pytest.approx(0.5)
+    summary = json.loads(cli("inspect", path, "--json").stdout)
+    assert summary["violations"] == {"count": 1, "first_t_s": 1.0, "total_s": pytest.approx(0.5)}
