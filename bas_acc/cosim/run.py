@@ -82,13 +82,18 @@ def build_controller(cfg: RunConfig) -> Any:
     return make_controller(cfg.controller.value, **options)
 
 
-def build_world(cfg: RunConfig) -> Any:
+def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
     """The world named by the configuration, not yet reset."""
     if cfg.world is WorldKind.ANALYTIC:
         from bas_acc.cosim.analytic import AnalyticWorld
-        from bas_acc.lead.scripted import parse_lead_profile
+        from bas_acc.lead.scripted import Constant, parse_lead_profile
 
         lead = parse_lead_profile(cfg.lead, default_v=cfg.initial[0]) if cfg.lead else None
+        if disturbance is not None and disturbance.lead_specs:
+            from bas_acc.disturbances import perturb_lead
+
+            base = lead if lead is not None else Constant(v=cfg.initial[0])
+            lead = perturb_lead(base, disturbance.lead_specs, seed=cfg.seed)
         return AnalyticWorld(initial=cfg.initial, lead=lead, dt=cfg.dt)
     if cfg.world is WorldKind.SUMO:
         from bas_acc.cosim.sumo import SumoWorld
@@ -155,10 +160,14 @@ def run(
     if cfg.disturbances:
         from bas_acc.disturbances import make_disturbance
 
-        disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed)
+        disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed, dt=cfg.dt)
+        if disturbance.lead_specs and cfg.world is not WorldKind.ANALYTIC:
+            raise ConfigError(
+                f"lead disturbances need world analytic, got world='{cfg.world.value}'"
+            )
     if cfg.world is WorldKind.ANALYTIC:
         _check_initial_state(cfg, None)
-    world = build_world(cfg)
+    world = build_world(cfg, disturbance)
     path: Path | None = None
     recorder = None
     try:
