@@ -260,6 +260,15 @@ def place(
                 )
             M = (G - K[:, bas]) @ np.linalg.inv(Wb)
             K = K + M @ W
+    got = np.sort_complex(np.linalg.eigvals(Am - Bm @ K))
+    want = np.sort_complex(p)
+    if np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))) > 1e-6:
+        warnings.warn(
+            f"placed eigenvalues {got.tolist()} differ from the requested poles {want.tolist()} "
+            "(ill-conditioned placement)",
+            BasGainWarning,
+            stacklevel=2,
+        )
     if (
         bas
         and np.any(np.all(K[:, bas] == 0.0, axis=0))

@@ -135,3 +135,21 @@ def test_acc_errors():
     with pytest.raises(ConfigError, match=re.escape("gains must be four finite numbers")):
         pidb_eigenvalues((1.0, 2.0, 3.0))
     assert PAPER_VEHICLE.M == 1650.0
+
+
+@pytest.mark.parametrize("gains", [K1, K2])
+def test_paper_scenario_keeps_time_headway(gains):
+    # paper scenario: v_l = 10 (constant), v_f(0) = 18, D(0) = 150, v_d = 22 > v_l
+    sys = acc_embedded_system()
+    r = sys.simulate(
+        lambda t, xb: np.array([pidb_control(gains, xb)]),
+        [10.0, 18.0, 150.0, 0.0, 0.0],
+        60.0,
+        method="LSODA",
+        rtol=1e-8,
+        atol=1e-10,
+    )
+    assert r.completed, r.reason
+    assert r.h.min() > 0
+    assert np.min(r.x[:, 2] / r.x[:, 1]) > 1.8  # time headway D / v_f above tau_d
+    assert r.x[-1, 1] == pytest.approx(10.0, abs=0.05)  # ends following the lead's speed

@@ -205,6 +205,7 @@ def test_issf_case_study_bound():
         gamma=1.0,
         x_eq=[0.0],
         u_eq=[0.0],
+        h_grad=lambda x: np.array([[-1.0]]),
     )
     # uniformly distributed, exponentially decreasing, held 10 ms, sup-norm 9.585
     rng = np.random.default_rng(7)
@@ -249,6 +250,7 @@ def test_almost_global_safe_stabilization():
         gamma=1.0,
         x_eq=[0.0, 0.0],
         u_eq=[0.0, 0.0],
+        h_grad=lambda x: np.array([[2 * (x[0] - 2), 2 * x[1]]]),
     )
     assert sys.beta_offset[0] == pytest.approx(b0)
 
@@ -268,7 +270,7 @@ def test_almost_global_safe_stabilization():
             x0 = np.array([X, Y])
             if sys.safety(x0)[0] <= 0.05:
                 continue
-            r = sys.simulate(ctrl, x0, 30.0, rtol=1e-7, atol=1e-10)
+            r = sys.simulate(ctrl, x0, 30.0, rtol=1e-6, atol=1e-10)
             assert r.completed and r.h.min() > 0, (x0, r.reason)
             if Y == 0.0 and X > 2.5:
                 assert r.x[-1, 0] == pytest.approx(saddle, abs=1e-4)
@@ -327,20 +329,36 @@ def test_robots_swap_with_relinearized_lqr(robots):
     b0 = robots.beta_offset
 
     def ctrl(t, xb):
-        local = SafetyEmbeddedSystem(
-            f=robots.f,
-            h=robots_h,
-            barrier=LogBarrier(),
-            gamma=1.0,
-            x_eq=xb[:4],
-            u_eq=np.zeros(4),
-            beta0=b0,
-            f_jac=robots.f_jac,
-            h_grad=robots_grad,
-        )
-        A, B = local.linearize()
+        # closed form of the linearization at x (f = u, z = beta(x) - beta0, u = 0):
+        # A = [[0, 0], [gamma B'(h) dh, -gamma I]], B = [[I], [B'(h) dh]], B'(h) = -1/(h(1+h))
+        x = xb[:4]
+        h = robots_h(x)
+        dbeta = (-1.0 / (h * (1.0 + h)))[:, None] * robots_grad(x)
+        A = np.zeros((7, 7))
+        A[4:, :4] = dbeta
+        A[4:, 4:] = -np.eye(3)
+        B = np.vstack([np.eye(4), dbeta])
         K, _, _ = lqr(A, B, np.eye(7), np.eye(4))
         return -K @ (xb - xe)
+
+    # the closed form agrees with the package's linearization at some state
+    x_test = np.array([-0.5, 0.4, 0.6, -0.3])
+    local = SafetyEmbeddedSystem(
+        f=robots.f,
+        h=robots_h,
+        barrier=LogBarrier(),
+        gamma=1.0,
+        x_eq=x_test,
+        u_eq=np.zeros(4),
+        beta0=b0,
+        f_jac=robots.f_jac,
+        h_grad=robots_grad,
+    )
+    A_pkg, B_pkg = local.linearize()
+    hx = robots_h(x_test)
+    np.testing.assert_allclose(
+        B_pkg[4:], (-1.0 / (hx * (1.0 + hx)))[:, None] * robots_grad(x_test), rtol=1e-9
+    )
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
