@@ -1,11 +1,13 @@
 """MCAP logs of a run: the recorder (only writer), the reader (only parser) and the topics.
 
 ``Recorder`` writes one run; ``read_log`` returns a :class:`Log` of per-topic
-numpy arrays. ``TOPICS`` is the field table both sides share.
+numpy arrays; ``repair_log`` completes the file of a killed run for Foxglove.
+``TOPICS`` is the field table both sides share.
 """
 
 from bas_acc.log.reader import Log, read_log
 from bas_acc.log.recorder import Recorder
+from bas_acc.log.repair import repair_log
 from bas_acc.log.topics import EVENT_KINDS, SCENE_TOPIC, TOPICS
 
 __all__ = [
@@ -14,6 +16,7 @@ __all__ = [
     # reading
     "read_log",
     "Log",
+    "repair_log",
     # the contract
     "TOPICS",
     "SCENE_TOPIC",

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
-from bas_acc.log import read_log
+from bas_acc.log import read_log, repair_log
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -102,3 +103,25 @@ def test_kill_while_writing(tmp_path):
     np.testing.assert_allclose(np.diff(ego["t"]), 0.01, atol=1e-9)
     for name, arrays in log.topics.items():
         assert len(arrays["t"]) == log.counts[name]
+
+
+def test_repair_makes_a_killed_log_complete(tmp_path):
+    proc, out = start_child(tmp_path, pause_at=250)
+    try:
+        proc.stdout.readline()
+    finally:
+        kill(proc)
+    killed = read_log(out)
+    fixed_path = repair_log(out)
+    assert fixed_path == out.with_name("killed.repaired.mcap")
+    with fixed_path.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == sum(killed.counts.values())
+    fixed = read_log(fixed_path)
+    assert not fixed.truncated and fixed.warnings == []
+    assert fixed.counts == killed.counts and fixed.run_config == killed.run_config
+    for name, arrays in killed.topics.items():
+        for field, values in arrays.items():
+            assert np.array_equal(fixed.topics[name][field], values), (name, field)
