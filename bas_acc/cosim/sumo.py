@@ -278,8 +278,6 @@ class SumoWorld:
                     pass
             except ET.ParseError as exc:
                 raise ConfigError(f"malformed XML in {needed}: {exc}") from None
-        if precheck:
-            _precheck(self.config_path)
         route_files = sumocfg_inputs(self.config_path, kinds=("route-files", "additional-files"))
         routes = read_routes(route_files)
         if self.ego_id not in routes.vehicles:
@@ -300,6 +298,8 @@ class SumoWorld:
                 f"(vTypes: {', '.join(sorted(routes.vtypes))})"
             )
         self.ego_type = ego_type
+        if precheck:
+            _precheck(self.config_path)
 
         sc = self.scenario
         self.lead_id = sc.lead_id if sc is not None else None
@@ -386,6 +386,7 @@ class SumoWorld:
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ConfigError(f"seed must be an integer >= 0, got seed={seed!r}")
         self.close()
+        self._snap = None
         self._start(seed)
         ls = self._ls
         v, sim = ls.vehicle, ls.simulation
@@ -451,6 +452,7 @@ class SumoWorld:
         )
         self._arrived_number = fn("simulation_getArrivedNumber", sim.getArrivedNumber)
         self._arrived_ids = sim.getArrivedIDList
+        self._lead_pending = lead is not None and not self._lead_in_net
         self._steps = 0
         self._poll_every = max(1, int(round(1.0 / self.dt)))
         self._snap = self._measure(None)
@@ -518,6 +520,14 @@ class SumoWorld:
         self._set_speed(self.ego_id, 0.0)  # a negative speed: stop (SUMO reads v < 0 as "resume")
         self._commanded = True
 
+    def _look_for_lead(self) -> None:
+        vehicle = self._ls.vehicle
+        if self.lead_id in vehicle.getIDList():
+            self._lead_in_net = True
+            self._lead_pending = False
+            if self._profile:
+                vehicle.setSpeedMode(self.lead_id, 0)
+
     def _command_lead(self, t_next: float) -> None:
         """Set the scripted lead's speed for the step ending at ``t_next`` (when it changes)."""
         if not (self._scripting and self._lead_in_net):
@@ -536,6 +546,8 @@ class SumoWorld:
             raise WorldError("SumoWorld is not running: call reset() first")
         if prev.ended is not None:
             raise WorldError(f"the world has ended ({prev.ended}); reset() to run again")
+        if self._lead_pending:  # the named lead departs after ego
+            self._look_for_lead()
         if self._scripting:
             self._command_lead(prev.t + self.dt)
         try:

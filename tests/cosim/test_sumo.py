@@ -325,3 +325,15 @@ def test_broken_inputs(tmp_path):
     assert SumoWorld._open is None
     with SumoWorld(cfg("paper")) as ok:  # the process can go on
         assert ok.reset().D == 150.0
+
+
+def test_reset_starts_afresh():
+    with SumoWorld(cfg("paper")) as w:
+        w.reset()
+        for _ in range(50):
+            w.apply(command(5.0))
+            w.step()
+        s = w.reset()
+        assert s.t == 0.01 and s.ego_v == 18.0 and s.D == 150.0
+        assert s.ego_a == libsumo.vehicle.getAcceleration("ego") == 0.0
+        assert s.lead.a == libsumo.vehicle.getAcceleration("lead") == 0.0
