@@ -190,7 +190,10 @@ class Recorder:
         if self._state != "new":
             raise LogError(f"Recorder for {self._name()} was already started")
         self._context = foxglove.Context()
-        self._writer = open_writer(self.path, self._context, self.compression)
+        try:
+            self._writer = open_writer(self.path, self._context, self.compression)
+        except OSError as exc:
+            raise LogError(f"{self._name()}: cannot open for writing ({exc})") from exc
         self._state = "recording"
         self._writer.write_metadata(RUN_METADATA, self._run_metadata())
         for p in self.attachments:

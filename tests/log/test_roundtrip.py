@@ -311,3 +311,9 @@ def test_unknown_compression_fails_before_the_run():
     message = "compression must be one of ['lz4', 'none', 'zstd'], got compression='gzip'"
     with pytest.raises(ConfigError, match=re.escape(message)):
         Recorder("/tmp/never-written.mcap", CONFIG, compression="gzip")
+
+
+def test_unwritable_path_is_a_log_error(tmp_path):
+    target = tmp_path / "missing-dir" / "x.mcap"
+    with pytest.raises(LogError, match=re.escape(f"{target}: cannot open for writing")):
+        Recorder(target, CONFIG).start()
