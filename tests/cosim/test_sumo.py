@@ -337,3 +337,37 @@ def test_reset_starts_afresh():
         assert s.t == 0.01 and s.ego_v == 18.0 and s.D == 150.0
         assert s.ego_a == libsumo.vehicle.getAcceleration("ego") == 0.0
         assert s.lead.a == libsumo.vehicle.getAcceleration("lead") == 0.0
+
+
+def test_paper_gap_agrees_with_the_closed_form():
+    """Lead at 10 m/s, ego held at 12 m/s: D(t) = 150 − 2·(t − t0), exactly for constant speeds."""
+    with SumoWorld(cfg("paper")) as w:
+        s0 = w.reset()
+        for _ in range(500):
+            w.apply(command(12.0))
+            w.step()
+        s = w.observe()
+        assert s.t - s0.t == pytest.approx(5.0)
+        assert s.D == pytest.approx(150.0 - 2.0 * 5.0, abs=1e-9)
+        assert s.ego_x == pytest.approx(s0.ego_x + 12.0 * 5.0, abs=1e-9)
+        assert s.lead.x == pytest.approx(s0.lead.x + 10.0 * 5.0, abs=1e-9)
+
+
+def test_same_seed_same_snapshots_and_plain_types():
+    def run(seed):
+        with SumoWorld(cfg("highway_merge"), seed=seed, dt=0.1) as w:
+            s = w.reset()
+            out = [s]
+            for _ in range(300):
+                w.apply(command(follow(s, 25.0)))
+                w.step()
+                s = w.observe()
+                out.append(s)
+            return out
+
+    a, b = run(3), run(3)
+    assert a == b
+    for s in a:
+        assert all(type(x) is float for x in (s.t, s.ego_x, s.ego_v, s.ego_a))
+        if s.lead is not None:
+            assert type(s.lead.id) is str and type(s.D) is float
