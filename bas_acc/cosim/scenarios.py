@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import tomllib
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -43,6 +44,9 @@ __all__ = [
     "load_scenario",
     "scenario_for_config",
     "sumocfg_inputs",
+    "sumocfg_begin",
+    "RouteInfo",
+    "read_routes",
 ]
 
 SCENARIO_ROOT = Path(__file__).resolve().parents[2] / "sumo_configs"
@@ -142,6 +146,54 @@ def sumocfg_inputs(
             for name in (node.get("value") or "").replace(",", " ").split():
                 out.append((sumocfg.parent / name).resolve())
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class RouteInfo:
+    """Vehicles (id → depart [s], ``None`` if not a number), flow ids and vType ids of routes."""
+
+    vehicles: dict[str, float | None]
+    flows: list[str]
+    vtypes: set[str]
+
+
+def read_routes(files: Sequence[Path]) -> RouteInfo:
+    """Parse route/additional files for vehicles (``vehicle``, ``trip``), flows and vTypes."""
+    vehicles: dict[str, float | None] = {}
+    flows: list[str] = []
+    vtypes: set[str] = set()
+    for path in files:
+        try:
+            root = ET.parse(path).getroot()
+        except (OSError, ET.ParseError) as exc:
+            raise ConfigError(f"cannot read route file {path}: {exc}") from None
+        for el in root.iter():
+            vid = el.get("id")
+            if vid is None:
+                continue
+            if el.tag in ("vehicle", "trip"):
+                try:
+                    vehicles[vid] = float(el.get("depart", "0"))
+                except ValueError:
+                    vehicles[vid] = None
+            elif el.tag == "flow":
+                flows.append(vid)
+            elif el.tag == "vType":
+                vtypes.add(vid)
+    return RouteInfo(vehicles, flows, vtypes)
+
+
+def sumocfg_begin(sumocfg: Path) -> float:
+    """The ``begin`` time [s] of a ``.sumocfg`` (0 if it sets none)."""
+    try:
+        root = ET.parse(sumocfg).getroot()
+    except (OSError, ET.ParseError):
+        return 0.0
+    node = next(root.iter("begin"), None)
+    try:
+        return float(node.get("value", "0")) if node is not None else 0.0
+    except ValueError:
+        return 0.0
 
 
 def _number(raw: dict[str, Any], key: str, where: Path, default: float | None = None) -> float:

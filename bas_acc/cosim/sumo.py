@@ -18,6 +18,14 @@ maps "no leader" to ``None``, adds ego's minGap back to SUMO's leader gap
 minGap, which is SUMO's default). libsumo holds one simulation per process:
 a second world started while one is open raises :class:`WorldFatalError`;
 after ``close()`` another may start.
+
+Times are SUMO's clock: ego is inserted during the step that ends at its depart
+time + ``dt``, so the first snapshot of ``paper`` is at ``t = 0.01``. Positions
+are along ego's route (``ego_x`` = depart position + SUMO's odometer), and the
+lead's ``x`` is ``ego_x + D``. SUMO buffers its ``--error-log``: its warnings
+and errors become ``warning``/``error`` events when they reach the file (each
+stamped with the ``time=`` SUMO wrote), and the rest is in
+:attr:`SumoWorld.messages` after :meth:`SumoWorld.close`.
 """
 
 from __future__ import annotations
@@ -38,12 +46,18 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, ClassVar
 
-from bas_acc.cosim.scenarios import Scenario, scenario_for_config, sumocfg_inputs
+from bas_acc.cosim.scenarios import (
+    Scenario,
+    read_routes,
+    scenario_for_config,
+    sumocfg_begin,
+    sumocfg_inputs,
+)
 from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, WorldFatalError, check_positive
 from bas_acc.vehicle import FollowerState
 
-__all__ = ["EgoModel", "SumoWorld", "RouteInfo", "read_routes", "sumo_binary"]
+__all__ = ["EgoModel", "SumoWorld", "sumo_binary"]
 
 _INF = math.inf
 _MSG_RE = re.compile(r"^(Warning|Error): (.*)$")
@@ -117,55 +131,6 @@ def sumo_binary(name: str = "sumo") -> Path:
     return Path(sumo.SUMO_HOME) / "bin" / name
 
 
-class RouteInfo:
-    """Vehicle ids, their depart times [s] and vType ids declared in a scenario's route files."""
-
-    def __init__(
-        self, vehicles: dict[str, float | None], flows: list[str], vtypes: set[str]
-    ) -> None:
-        self.vehicles = vehicles  # id -> depart [s] (None if not a number, e.g. "triggered")
-        self.flows = flows
-        self.vtypes = vtypes
-
-
-def read_routes(files: Sequence[Path]) -> RouteInfo:
-    """Parse route/additional files for vehicles (``vehicle``, ``trip``), flows and vTypes."""
-    vehicles: dict[str, float | None] = {}
-    flows: list[str] = []
-    vtypes: set[str] = set()
-    for path in files:
-        try:
-            root = ET.parse(path).getroot()
-        except (OSError, ET.ParseError) as exc:
-            raise ConfigError(f"cannot read route file {path}: {exc}") from None
-        for el in root.iter():
-            vid = el.get("id")
-            if vid is None:
-                continue
-            if el.tag in ("vehicle", "trip"):
-                try:
-                    vehicles[vid] = float(el.get("depart", "0"))
-                except ValueError:
-                    vehicles[vid] = None
-            elif el.tag == "flow":
-                flows.append(vid)
-            elif el.tag == "vType":
-                vtypes.add(vid)
-    return RouteInfo(vehicles, flows, vtypes)
-
-
-def _sumocfg_begin(sumocfg: Path) -> float:
-    try:
-        root = ET.parse(sumocfg).getroot()
-    except (OSError, ET.ParseError):
-        return 0.0
-    node = next(root.iter("begin"), None)
-    try:
-        return float(node.get("value", "0")) if node is not None else 0.0
-    except ValueError:
-        return 0.0
-
-
 _PRECHECKED: set[tuple[str, tuple[float, ...]]] = set()
 
 
@@ -177,7 +142,7 @@ def _precheck(sumocfg: Path) -> None:
         return
     binary = sumo_binary("sumo")
     env = {**os.environ, "SUMO_HOME": str(binary.parent.parent)}
-    cmd = [str(binary), "-c", str(sumocfg), "--end", str(_sumocfg_begin(sumocfg))]
+    cmd = [str(binary), "-c", str(sumocfg), "--end", str(sumocfg_begin(sumocfg))]
     cmd += ["--no-step-log", "true", "--duration-log.disable", "true", "--no-warnings", "true"]
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
@@ -268,7 +233,7 @@ class SumoWorld:
         self.scenario = scenario if scenario is not None else scenario_for_config(self.config_path)
         default_ego = self.scenario.ego_id if self.scenario is not None else "ego"
         self.ego_id = ego_id if ego_id is not None else default_ego
-        self.begin = _sumocfg_begin(self.config_path)
+        self.begin = sumocfg_begin(self.config_path)
 
         for needed in sumocfg_inputs(self.config_path):
             if not needed.is_file():
