@@ -17,6 +17,7 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
 from bas_acc.errors import BasAccError, ConfigError
 
 __all__ = ["app", "main"]
@@ -215,17 +216,27 @@ def gains(
     tau: Annotated[float, typer.Option(help="time headway τ_d [s]")] = 1.8,
     v_desired: Annotated[float, typer.Option(help="desired speed v_d [m/s]")] = 22.0,
     point: Annotated[str, typer.Option(help="linearization point: paper | cruise")] = "paper",
+    drag_rate: Annotated[
+        str, typer.Option(help="d/dt of f2·v² in the plant: exact (2·f2·v·v̇) | paper (f2·v·v̇)")
+    ] = "exact",
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
     """Closed-loop eigenvalues of the linearized PIDB safety-embedded system."""
     from bas_acc.core import acc
 
-    points = {"paper": "PAPER_POINT", "cruise": "CRUISE_POINT"}
+    points = {"paper": acc.paper_point, "cruise": acc.cruise_point}
     if point not in points:
         raise ConfigError(f"point must be paper or cruise, got point={point!r}")
+    if drag_rate not in ("exact", "paper"):
+        raise ConfigError(f"drag-rate must be exact or paper, got drag_rate={drag_rate!r}")
     k = acc.parse_gains(gains)
     res = acc.pidb_eigenvalues(
-        k, gamma=gamma, tau_d=tau, v_d=v_desired, point=getattr(acc, points[point])
+        k,
+        gamma=gamma,
+        tau_d=tau,
+        v_d=v_desired,
+        point=points[point](tau, v_desired),
+        drag_rate=drag_rate,
     )
     if as_json:
         _print_json(res)
@@ -263,6 +274,12 @@ def scenarios(
     for s in items:
         table.add_row(s.name, s.description)
     Console().print(table)
+
+
+app.command("inspect")(inspect_cmd)
+app.command("check")(check_cmd)
+app.command("plot")(plot_cmd)
+app.command("export")(export_cmd)
 
 
 def main() -> None:

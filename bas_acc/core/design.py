@@ -26,7 +26,6 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import place_poles
 
 from bas_acc.errors import ConfigError
 
@@ -210,6 +209,8 @@ def place(
     numpy.ndarray, shape (m, n)
         Gain K for :math:`u = -Kx`.
     """
+    from scipy.signal import place_poles  # lazy: scipy.signal costs ~1 s to import
+
     Am, Bm = _matrices(A, B)
     n, m = Bm.shape
     p = np.atleast_1d(np.asarray(poles, dtype=np.complex128))
