@@ -87,3 +87,27 @@ def test_every_json_message_matches_its_json_schema(path):
 
 def _reject(name):
     raise AssertionError(f"non-standard JSON constant {name}")
+
+
+def test_reader_accepts_files_from_other_writers(tmp_path):
+    """A file from the pure-Python mcap writer, with a schemaless JSON channel, reads too."""
+    from mcap.writer import Writer
+
+    from bas_acc.log import read_log
+
+    p = tmp_path / "other.mcap"
+    with p.open("wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_metadata("run", {"config": '{"dt": 0.1}'})
+        cid = w.register_channel("/custom", "json", 0)
+        for i in range(5):
+            body = {"t": i * 0.1, "value": None if i == 2 else i, "ok": i % 2 == 0, "s": "x"}
+            w.add_message(cid, round(i * 0.1 * 1e9), json.dumps(body).encode(), 0)
+        w.finish()
+    log = read_log(p)
+    custom = log.topic("/custom")
+    assert custom["value"].tolist()[:2] == [0.0, 1.0] and math.isnan(custom["value"][2])
+    assert custom["ok"].tolist() == [True, False, True, False, True]
+    assert list(custom["s"]) == ["x"] * 5
+    assert log.run_config == {"dt": 0.1} and log.counts["/custom"] == 5 and not log.truncated
