@@ -9,6 +9,7 @@ model and differ only in how the lead moves and how the gap is measured.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from bas_acc.errors import check_nonnegative, check_positive
 
@@ -49,8 +50,7 @@ class VehicleParams:
 PAPER_VEHICLE = VehicleParams()
 
 
-@dataclass(frozen=True)
-class FollowerState:
+class FollowerState(NamedTuple):
     """Position along the road [m], speed [m/s] and wheel force [N] of the follower."""
 
     x: float

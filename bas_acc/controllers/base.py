@@ -9,8 +9,7 @@ a controller that thinks in force or acceleration converts with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration, force_for_acceleration
 
@@ -23,11 +22,11 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class Observation:
+class Observation(NamedTuple):
     """What the follower's ACC knows at one control step (after sensor disturbances).
 
     ``D`` and the lead fields are ``None`` when no vehicle is ahead (free road).
+    Immutable; a named tuple because one is built every control step.
     """
 
     t: float  # [s] simulation time
@@ -45,8 +44,7 @@ class Observation:
         return self.D is not None
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """One control step's output.
 
     ``u`` is what the loop integrates into the wheel force; ``F`` and ``a_cmd``
@@ -58,7 +56,6 @@ class Command:
     F: float  # [N] commanded wheel force at the end of the step
     a_cmd: float  # [m/s²] acceleration implied by F at the current speed
     saturated: bool = False
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 @runtime_checkable

@@ -198,9 +198,14 @@ class PIDB:
       constant :math:`K_B \beta_0`. When a lead appears, or ``lead_id`` changes, the
       barrier state is re-initialised to :math:`\beta(x) - \beta_0` (a jump of h is a
       new constraint, not a motion the ODE could follow).
-    * If h <= 0 or the integrated z stops being finite, :attr:`diverged` becomes
-      True (sticky until :meth:`reset` or a lead change), ``internal_state()["z"]``
-      is None, and the command is braking at ``emergency_decel``: never NaN.
+    * A lead that appears inside the unsafe set (a cut-in with h <= 0) is not the
+      controller's doing: :attr:`recovering` becomes True, the command is braking at
+      ``emergency_decel`` until h > 0, and then the barrier state starts afresh at
+      :math:`\beta(x) - \beta_0`.
+    * If h <= 0 is reached under the controller's own barrier, or the integrated z
+      stops being finite, :attr:`diverged` becomes True (sticky until :meth:`reset`
+      or a lead change), ``internal_state()["z"]`` is None, and the command is
+      braking at ``emergency_decel``: never NaN. The loop ends such a run.
     * The integral :math:`\int e` [m] uses the trapezoidal rule over the sample times.
     """
 
@@ -275,6 +280,7 @@ class PIDB:
             self._beta_u_max0 = w / (force_bounds.F_max - F_eq)
             self._beta_u_min0 = w / (F_eq - force_bounds.F_min)
         self.diverged = False
+        self.recovering = False
         self._beta0_pending = self._beta0_initial
         self._reset_state(None)
 
@@ -282,6 +288,7 @@ class PIDB:
     def _reset_state(self, obs: Observation | None) -> None:
         self.integral_e = 0.0  # [m] ∫(v_f - v_d) dt
         self.diverged = False
+        self.recovering = False
         self._t = obs.t if obs is not None else 0.0
         self._e = (obs.v_f - self.v_d) if obs is not None else 0.0
         self._lead_id: str | None = None
@@ -320,7 +327,8 @@ class PIDB:
             self._beta0_pending = False
         self._y = h
         self._z = 1.0 / h - self.beta0 if h > 0 else None
-        self.diverged = not h > 0
+        self.diverged = False
+        self.recovering = not h > 0
 
     def _safety(self, D: float, obs: Observation) -> float:
         """Safety function h [m]: ``D − τ_d·v_f``, minus the braking distance if configured."""
@@ -367,8 +375,14 @@ class PIDB:
         self._t = obs.t
 
         # ---- barrier state of the headway constraint
-        if obs.lead_id != self._lead_id or (obs.D is None) == self._has_lead:
+        if (
+            obs.lead_id != self._lead_id
+            or (obs.D is None) == self._has_lead
+            or (self.recovering and self._safety(obs.D, obs) > 0.0)  # type: ignore[arg-type]
+        ):
             self._start_lead(obs)
+        elif self.recovering:
+            pass
         elif obs.D is not None:
             h = self._safety(obs.D, obs)
             hdot = self._lf_h(obs)
@@ -388,7 +402,7 @@ class PIDB:
                 self._z = None
             else:
                 self._z = 1.0 / y - self.beta0
-        if self.diverged:
+        if self.diverged or self.recovering:
             return self._emergency(obs, dt)
 
         KP, KI, KD, KB = self.gains
@@ -506,15 +520,16 @@ class PIDB:
             beta = 0.0
             h = None
         out: dict[str, float | None] = {
-            "z": None if self.diverged else self._z,
+            "z": None if (self.diverged or self.recovering) else self._z,
             "beta": beta,
             "h": h,
             "integral_e": self.integral_e,
             "beta0": self.beta0,
             "diverged": 1.0 if self.diverged else 0.0,
+            "recovering": 1.0 if self.recovering else 0.0,
         }
         if self.force_bounds is not None:
-            ok = not self.diverged
+            ok = not (self.diverged or self.recovering)
             out["z_F_max"] = (1.0 / self._y_umax - self._beta_u_max0) if ok else None
             out["z_F_min"] = (1.0 / self._y_umin - self._beta_u_min0) if ok else None
         return out

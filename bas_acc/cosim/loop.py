@@ -16,7 +16,14 @@ from typing import Protocol
 
 from bas_acc.controllers.base import Command, Controller, Observation
 from bas_acc.cosim.world import World, WorldSnapshot
-from bas_acc.vehicle import PAPER_VEHICLE, FollowerState, VehicleParams, resistance, step_follower
+from bas_acc.vehicle import (
+    PAPER_VEHICLE,
+    FollowerState,
+    VehicleParams,
+    force_for_acceleration,
+    resistance,
+    step_follower,
+)
 
 __all__ = ["Disturbance", "RunResult", "simulate"]
 
@@ -109,6 +116,7 @@ def simulate(
     controller.reset(obs)
     state_of = controller.internal_state
     step = 0
+    prev_lead_id = snap.lead.id if snap.lead is not None else None
     while True:
         t = snap.t
         cmd: Command = controller.step(obs, dt)
@@ -122,7 +130,10 @@ def simulate(
             th = D / v if v > 1e-9 else None
             if h <= 0.0 and not in_violation:
                 in_violation, violation_start = True, t
-                emit(t, "violation", {"state": "start", "h": h, "D": D, "v": v})
+                detail = {"state": "start", "h": h, "D": D, "v": v}
+                if lead is not None and lead.id != prev_lead_id and step > 0:
+                    detail["cause"] = "cut_in"  # the new lead appeared inside the unsafe set
+                emit(t, "violation", detail)
             elif h > 0.0 and in_violation:
                 in_violation = False
                 emit(t, "violation", {"state": "end", "duration": t - violation_start})
@@ -166,10 +177,15 @@ def simulate(
             break
         world.apply(None if follower_driven_by_world else nxt)
         for ev in world.step():
-            emit(ev.t, ev.kind, ev.detail)
+            emit(ev.t, ev.kind, ev.detail or {})
         step += 1
+        prev_lead_id = lead.id if lead is not None else None
         snap = world.observe()
-        fs = FollowerState(snap.ego_x, snap.ego_v, nxt.F)
+        if follower_driven_by_world:  # the force that SUMO's own model implies
+            F = force_for_acceleration(snap.ego_v, snap.ego_a, params)
+        else:
+            F = nxt.F
+        fs = FollowerState(snap.ego_x, snap.ego_v, F)
         d = sample(snap.t) if sample else zero
         obs = observation(snap, fs.F, d)
         if progress is not None and step % 500 == 0:

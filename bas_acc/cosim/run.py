@@ -30,6 +30,8 @@ __all__ = [
 ]
 
 _SCENARIO_KEYS = ("duration", "dt", "v_desired", "tau_d", "ego")
+# In SUMO the baselines are SUMO's own car-following models (vTypes in every scenario).
+_SUMO_EGO_TYPES = {ControllerKind.SUMO_ACC: "ego_acc", ControllerKind.IDM: "ego_idm"}
 
 
 @dataclass
@@ -71,7 +73,7 @@ def build_controller(cfg: RunConfig) -> Any:
     """The controller named by the configuration (``sumo-acc`` is a passive observer)."""
     from bas_acc.controllers import make_controller
 
-    if cfg.controller is ControllerKind.SUMO_ACC:
+    if cfg.world is not WorldKind.ANALYTIC and cfg.controller in _SUMO_EGO_TYPES:
         return make_controller("observer")
     options: dict[str, Any] = {"v_d": cfg.v_desired, "tau_d": cfg.tau_d}
     if cfg.controller in (ControllerKind.PIDB, ControllerKind.PID):
@@ -99,8 +101,15 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
         from bas_acc.cosim.sumo import SumoWorld
 
         path = Path(cfg.sumo_config) if cfg.sumo_config else _load_scenario(cfg).sumocfg
-        ego_model = "sumo" if cfg.controller is ControllerKind.SUMO_ACC else "external"
-        return SumoWorld(path, ego_id=cfg.ego, dt=cfg.dt, seed=cfg.seed, ego_model=ego_model)
+        ego_type = _SUMO_EGO_TYPES.get(cfg.controller)
+        return SumoWorld(
+            path,
+            ego_id=cfg.ego,
+            dt=cfg.dt,
+            seed=cfg.seed,
+            ego_model="sumo" if ego_type else "external",
+            ego_type=ego_type,
+        )
     from bas_acc.cosim.highway import HighwayWorld  # type: ignore[import-not-found]
 
     return HighwayWorld(cfg)
@@ -194,7 +203,9 @@ def run(
             disturbance=disturbance,
             seed=cfg.seed,
             initial=first,
-            follower_driven_by_world=cfg.controller is ControllerKind.SUMO_ACC,
+            follower_driven_by_world=(
+                cfg.world is not WorldKind.ANALYTIC and cfg.controller in _SUMO_EGO_TYPES
+            ),
             progress=progress,
         )
     finally:

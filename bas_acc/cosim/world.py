@@ -6,20 +6,19 @@ follower. The co-simulation loop integrates the follower with
 :meth:`World.apply`; the world moves its follower there and reports the gap
 *it* measures, which is the gap that counts for safety. Like Gymnasium's
 ``Env``: ``reset(*, seed=None)``, ``close()`` and ``with``; no reward, no spaces.
+The records are named tuples: immutable, and cheap enough to build every step.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from bas_acc.vehicle import FollowerState
 
 __all__ = ["LeadSnapshot", "WorldSnapshot", "WorldEvent", "World"]
 
 
-@dataclass(frozen=True)
-class LeadSnapshot:
+class LeadSnapshot(NamedTuple):
     """The vehicle directly in front of the follower."""
 
     id: str
@@ -28,8 +27,7 @@ class LeadSnapshot:
     a: float  # [m/s²]
 
 
-@dataclass(frozen=True)
-class WorldEvent:
+class WorldEvent(NamedTuple):
     """Something the world noticed during a step.
 
     ``kind`` is one of ``lead_changed``, ``collision``, ``warning``, ``error`` or
@@ -38,11 +36,10 @@ class WorldEvent:
 
     t: float
     kind: str
-    detail: dict[str, object] = field(default_factory=dict)
+    detail: dict[str, Any] | None = None
 
 
-@dataclass(frozen=True)
-class WorldSnapshot:
+class WorldSnapshot(NamedTuple):
     """The simulator's truth at time ``t``.
 
     ``D`` is the bumper-to-bumper gap the simulator measures (``None`` with no

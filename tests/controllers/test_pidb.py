@@ -226,3 +226,40 @@ def test_bad_force_bounds_are_a_clear_error():
         ForceBounds(F_min=5.0, F_max=1.0)
     with pytest.raises(ConfigError, match=re.escape("must contain the cruise force 231.1 N")):
         PIDB(force_bounds=ForceBounds(F_min=-10.0, F_max=100.0))
+
+
+# ---------------------------------------------------------------- cut-in into the unsafe set
+def test_cut_in_inside_the_unsafe_set_recovers_instead_of_diverging():
+    """A lead that appears with h < 0 is braked away from, then the barrier starts afresh."""
+    from bas_acc.vehicle import FollowerState, acceleration, step_follower
+
+    c = PIDB("K2")
+    dt = 0.01
+    s = FollowerState(0.0, 20.0, resistance(20.0))
+    x_lead, v_lead, lead_id = 400.0, 20.0, "a"
+    c.reset(Observation(0.0, s.v, 0.0, s.F, x_lead - s.x, v_lead, 0.0, lead_id))
+    recovered_at = None
+    saw_recovering = False
+    min_D = math.inf
+    for k in range(1, 3001):
+        t = k * dt
+        if k == 500:  # cut-in: 20 m ahead at 18 m/s, h = 20 − 1.8·v_f < 0
+            x_lead, v_lead, lead_id = s.x + 20.0, 18.0, "b"
+        obs = Observation(t, s.v, acceleration(s.v, s.F), s.F, x_lead - s.x, v_lead, 0.0, lead_id)
+        cmd = c.step(obs, dt)
+        assert not c.diverged
+        if c.recovering:
+            saw_recovering = True
+            assert cmd.saturated and cmd.F < 0.0
+            assert c.internal_state()["z"] is None
+        elif saw_recovering and recovered_at is None:
+            recovered_at = t
+            h = obs.D - 1.8 * obs.v_f
+            assert h > 0
+            assert c.internal_state()["z"] == pytest.approx(1 / h - BETA0, rel=1e-9)
+        s = step_follower(s, cmd.u, dt)
+        x_lead += v_lead * dt
+        min_D = min(min_D, x_lead - s.x)
+    assert saw_recovering and recovered_at is not None and recovered_at < 10.0
+    assert min_D > 0.0  # no collision
+    assert x_lead - s.x - 1.8 * s.v > 0.0  # back in the safe set at the end
