@@ -31,7 +31,6 @@ stamped with the ``time=`` SUMO wrote), and the rest is in
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import enum
 import math
 import os
@@ -62,49 +61,6 @@ __all__ = ["EgoModel", "SumoWorld", "sumo_binary"]
 _INF = math.inf
 _MSG_RE = re.compile(r"^(Warning|Error): (.*)$")
 _TIME_RE = re.compile(r"time=(-?[0-9]+(?:\.[0-9]+)?)")
-
-
-def _plain_frozen(cls: type) -> bool:
-    """Whether ``cls`` is a frozen dataclass whose ``__init__`` only stores its fields."""
-    params = getattr(cls, "__dataclass_params__", None)
-    return (
-        params is not None
-        and params.frozen
-        and not hasattr(cls, "__post_init__")
-        and not hasattr(cls, "__slots__")
-        and all(f.init for f in dataclasses.fields(cls))
-    )
-
-
-if _plain_frozen(WorldSnapshot) and _plain_frozen(LeadSnapshot):
-    # A frozen dataclass's __init__ stores each field with object.__setattr__ (~0.9 µs for
-    # the two snapshots, about a quarter of a bare SUMO step); filling __dict__ directly
-    # makes the same objects (equal, same repr) at the per-step rate.
-    _new = object.__new__
-
-    def _snapshot(
-        t: float,
-        ego_x: float,
-        ego_v: float,
-        ego_a: float,
-        lead: LeadSnapshot | None,
-        D: float | None,
-        ended: str | None,
-    ) -> WorldSnapshot:
-        snap = _new(WorldSnapshot)
-        snap.__dict__.update(
-            t=t, ego_x=ego_x, ego_v=ego_v, ego_a=ego_a, lead=lead, D=D, ended=ended
-        )
-        return snap
-
-    def _lead_snapshot(lid: str, x: float, v: float, a: float) -> LeadSnapshot:
-        lead = _new(LeadSnapshot)
-        lead.__dict__.update(id=lid, x=x, v=v, a=a)
-        return lead
-
-else:  # pragma: no cover - the snapshot classes changed: use their constructors
-    _snapshot = WorldSnapshot  # type: ignore[assignment]
-    _lead_snapshot = LeadSnapshot  # type: ignore[assignment]
 
 
 class EgoModel(enum.StrEnum):
@@ -578,19 +534,21 @@ class SumoWorld:
         except Exception:  # noqa: BLE001 - ego is gone (arrived, removed, teleported)
             if prev is None:
                 raise WorldError(f"ego {ego!r} left the simulation at t={t:.2f} s") from None
-            return _snapshot(t, prev.ego_x, prev.ego_v, prev.ego_a, None, None, ended or "ego_left")
+            return WorldSnapshot(
+                t, prev.ego_x, prev.ego_v, prev.ego_a, None, None, ended or "ego_left"
+            )
         if prev is None:
             a = self._get_accel(ego)
         else:
             a = (v - prev.ego_v) / self.dt
         if leader is None:
-            return _snapshot(t, x, v, a, None, None, ended)
+            return WorldSnapshot(t, x, v, a, None, None, ended)
         lid, gap = leader
         D = gap + self.ego_min_gap
         lv = get_speed(lid)
         old = prev.lead if prev is not None else None
         la = (lv - old.v) / self.dt if old is not None and old.id == lid else self._get_accel(lid)
-        return _snapshot(t, x, v, a, _lead_snapshot(lid, x + D, lv, la), D, ended)
+        return WorldSnapshot(t, x, v, a, LeadSnapshot(lid, x + D, lv, la), D, ended)
 
     def _collisions(self, events: list[WorldEvent]) -> str | None:
         ended = None
