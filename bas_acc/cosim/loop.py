@@ -20,6 +20,7 @@ from bas_acc.vehicle import (
     PAPER_VEHICLE,
     FollowerState,
     VehicleParams,
+    acceleration,
     force_for_acceleration,
     resistance,
     step_follower,
@@ -96,14 +97,16 @@ def simulate(
         if recorder is not None:
             recorder.event(t, kind, detail)
 
-    def observation(s: WorldSnapshot, F: float, d: tuple[float, float, float]) -> Observation:
+    def observation(
+        s: WorldSnapshot, F: float, a: float, d: tuple[float, float, float]
+    ) -> Observation:
         lead = s.lead
         if lead is None or s.D is None:
-            return Observation(t=s.t, v_f=s.ego_v + d[2], a_f=s.ego_a, F=F)
+            return Observation(t=s.t, v_f=s.ego_v + d[2], a_f=a, F=F)
         return Observation(
             t=s.t,
             v_f=s.ego_v + d[2],
-            a_f=s.ego_a,
+            a_f=a,
             F=F,
             D=s.D + d[1],
             v_l=lead.v,
@@ -112,7 +115,8 @@ def simulate(
         )
 
     d = sample(0.0) if sample else zero
-    obs = observation(snap, fs.F, d)
+    a_f = snap.ego_a if follower_driven_by_world else acceleration(snap.ego_v, fs.F, params)
+    obs = observation(snap, fs.F, a_f, d)
     controller.reset(obs)
     state_of = controller.internal_state
     step = 0
@@ -144,7 +148,7 @@ def simulate(
                 t,
                 ego_x=snap.ego_x,
                 ego_v=v,
-                ego_a=snap.ego_a,
+                ego_a=a_f,
                 ego_F=fs.F,
                 lead_id=lead.id if lead is not None else None,
                 lead_x=lead.x if lead is not None else None,
@@ -182,12 +186,14 @@ def simulate(
         prev_lead_id = lead.id if lead is not None else None
         snap = world.observe()
         if follower_driven_by_world:  # the force that SUMO's own model implies
-            F = force_for_acceleration(snap.ego_v, snap.ego_a, params)
-        else:
+            a_f = snap.ego_a
+            F = force_for_acceleration(snap.ego_v, a_f, params)
+        else:  # the follower model's acceleration, not the simulator's finite difference
             F = nxt.F
+            a_f = acceleration(snap.ego_v, F, params)
         fs = FollowerState(snap.ego_x, snap.ego_v, F)
         d = sample(snap.t) if sample else zero
-        obs = observation(snap, fs.F, d)
+        obs = observation(snap, fs.F, a_f, d)
         if progress is not None and step % 500 == 0:
             progress(snap.t)
     if in_violation:

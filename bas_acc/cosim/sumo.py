@@ -137,6 +137,10 @@ class SumoWorld:
         SUMO ``--seed`` (``None``: SUMO's fixed default seed, so still deterministic).
     extra_args
         More SUMO command-line arguments, appended last.
+    step_method
+        SUMO's position update: ``"ballistic"`` (default, x += (v_old + v_new)/2·dt, the
+        trapezoid of the follower's continuous speed, so SUMO agrees with the analytic
+        world to micrometres) or ``"euler"`` (SUMO's default, x += v_new·dt).
     ego_model
         ``"external"``: the loop commands ego's speed; ``"sumo"``: SUMO drives ego with
         vType ``ego_type`` (default ``"ego_acc"``, SUMO's ACC model; ``"ego_idm"``: IDM).
@@ -162,6 +166,7 @@ class SumoWorld:
         dt: float = 0.01,
         seed: int | None = None,
         extra_args: Sequence[str] = (),
+        step_method: str = "ballistic",
         ego_model: EgoModel | str = EgoModel.EXTERNAL,
         ego_type: str | None = None,
         scenario: Scenario | None = None,
@@ -186,6 +191,11 @@ class SumoWorld:
             raise ConfigError(f"seed must be an integer >= 0, got seed={seed!r}")
         self.seed = seed
         self.extra_args = tuple(str(a) for a in extra_args)
+        if step_method not in ("ballistic", "euler"):
+            raise ConfigError(
+                f"step_method must be ballistic or euler, got step_method={step_method!r}"
+            )
+        self.step_method = step_method
         self.scenario = scenario if scenario is not None else scenario_for_config(self.config_path)
         default_ego = self.scenario.ego_id if self.scenario is not None else "ego"
         self.ego_id = ego_id if ego_id is not None else default_ego
@@ -257,6 +267,7 @@ class SumoWorld:
             "--no-step-log", "true",
             "--duration-log.disable", "true",
             "--no-warnings", "true",
+            "--step-method.ballistic", "true" if self.step_method == "ballistic" else "false",
         ]  # fmt: skip
         seed = self.seed if seed is None else seed
         if seed is not None:

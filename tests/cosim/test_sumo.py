@@ -96,16 +96,20 @@ def test_paper_initial_state_and_geometry():
         assert (w.ego_length, w.ego_min_gap) == (5.0, 2.5)
 
 
-def test_commanded_speed_is_realised_exactly_with_euler_position():
+@pytest.mark.parametrize("method", ["euler", "ballistic"])
+def test_commanded_speed_is_realised_exactly(method):
     speeds = [18.0, 17.25, 19.5, 0.0, 3.125, 22.0, 21.999]
-    with SumoWorld(cfg("paper")) as w:
+    with SumoWorld(cfg("paper"), step_method=method) as w:
         w.reset()
         for v in speeds:
             x0 = libsumo.vehicle.getLanePosition("ego")
+            v0 = libsumo.vehicle.getSpeed("ego")
             w.apply(command(v))
             w.step()
             assert libsumo.vehicle.getSpeed("ego") == v
-            assert libsumo.vehicle.getLanePosition("ego") - x0 == pytest.approx(v * 0.01, abs=1e-9)
+            # Euler: x += v_new·dt; ballistic: x += (v_old + v_new)/2·dt
+            dx = v * 0.01 if method == "euler" else 0.5 * (v0 + v) * 0.01
+            assert libsumo.vehicle.getLanePosition("ego") - x0 == pytest.approx(dx, abs=1e-9)
             assert w.observe().ego_x == pytest.approx(libsumo.vehicle.getLanePosition("ego"))
 
 
@@ -340,16 +344,18 @@ def test_reset_starts_afresh():
 
 
 def test_paper_gap_agrees_with_the_closed_form():
-    """Lead at 10 m/s, ego held at 12 m/s: D(t) = 150 − 2·(t − t0), exactly for constant speeds."""
+    """Lead at 10 m/s, ego 18 -> 12 m/s in the first step, then held: D(t) = 150 − 2·(t − t0)
+    less the ballistic first step's extra (18 − 12)/2·dt."""
     with SumoWorld(cfg("paper")) as w:
         s0 = w.reset()
         for _ in range(500):
             w.apply(command(12.0))
             w.step()
         s = w.observe()
+        first = 0.5 * (18.0 - 12.0) * 0.01
         assert s.t - s0.t == pytest.approx(5.0)
-        assert s.D == pytest.approx(150.0 - 2.0 * 5.0, abs=1e-9)
-        assert s.ego_x == pytest.approx(s0.ego_x + 12.0 * 5.0, abs=1e-9)
+        assert s.D == pytest.approx(150.0 - 2.0 * 5.0 - first, abs=1e-9)
+        assert s.ego_x == pytest.approx(s0.ego_x + 12.0 * 5.0 + first, abs=1e-9)
         assert s.lead.x == pytest.approx(s0.lead.x + 10.0 * 5.0, abs=1e-9)
 
 
