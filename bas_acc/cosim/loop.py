@@ -37,7 +37,7 @@ class Disturbance(Protocol):
 
 
 class _Recorder(Protocol):
-    def record_step(self, t: float, **fields: object) -> None: ...
+    def record(self, t: float, *values: object) -> None: ...
 
     def event(self, t: float, kind: str, detail: dict) -> None: ...
 
@@ -90,7 +90,7 @@ def simulate(
     reason = "duration"
     zero = (0.0, 0.0, 0.0)
     sample = disturbance.sample if disturbance is not None else None
-    record = recorder.record_step if recorder is not None else None
+    record = recorder.record if recorder is not None else None
 
     def emit(t: float, kind: str, detail: dict) -> None:
         events.append({"t": t, "kind": kind, "detail": detail})
@@ -125,7 +125,6 @@ def simulate(
         t = snap.t
         cmd: Command = controller.step(obs, dt)
         u = cmd.u + d[0]
-        bas = state_of()
         lead = snap.lead
         D = snap.D
         v = snap.ego_v
@@ -144,29 +143,16 @@ def simulate(
         else:
             h = th = None
         if record is not None:
+            bas = state_of()
+            if lead is not None:
+                lead_id, lead_x, lead_v, lead_a = lead
+            else:
+                lead_id = lead_x = lead_v = lead_a = None
+            # positional, in Recorder.record_step's order (a keyword call costs ~0.7 µs)
             record(
-                t,
-                ego_x=snap.ego_x,
-                ego_v=v,
-                ego_a=a_f,
-                ego_F=fs.F,
-                lead_id=lead.id if lead is not None else None,
-                lead_x=lead.x if lead is not None else None,
-                lead_v=lead.v if lead is not None else None,
-                lead_a=lead.a if lead is not None else None,
-                D=D,
-                time_headway=th,
-                h=h,
-                z=bas.get("z"),
-                beta=bas.get("beta"),
-                u=u,
-                F_cmd=cmd.F,
-                a_cmd=cmd.a_cmd,
-                saturated=cmd.saturated,
-                d_actuator=d[0],
-                d_sensor_D=d[1],
-                d_sensor_v=d[2],
-            )
+                t, snap.ego_x, v, a_f, fs.F, lead_id, lead_x, lead_v, lead_a, D, th, h,
+                bas.get("z"), bas.get("beta"), u, cmd.F, cmd.a_cmd, cmd.saturated, d[0], d[1], d[2],
+            )  # fmt: skip
         if snap.ended is not None:
             reason = snap.ended
             break

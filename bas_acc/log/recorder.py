@@ -267,8 +267,39 @@ class Recorder:
 
         ``/lead/state`` is written only when ``lead_id`` is not None and
         ``/acc/gap`` only when ``D`` is not None; None and non-finite values
-        are written as ``null``.
+        are written as ``null``. :meth:`record` takes the same values
+        positionally, in this order, for the co-simulation's hot loop.
         """
+        self.record(
+            t, ego_x, ego_v, ego_a, ego_F, lead_id, lead_x, lead_v, lead_a, D, time_headway,
+            h, z, beta, u, F_cmd, a_cmd, saturated, d_actuator, d_sensor_D, d_sensor_v,
+        )  # fmt: skip
+
+    def record(
+        self,
+        t: float,
+        ego_x: float,
+        ego_v: float,
+        ego_a: float,
+        ego_F: float,
+        lead_id: str | None,
+        lead_x: float | None,
+        lead_v: float | None,
+        lead_a: float | None,
+        D: float | None,
+        time_headway: float | None,
+        h: float | None,
+        z: float | None,
+        beta: float | None,
+        u: float,
+        F_cmd: float,
+        a_cmd: float,
+        saturated: bool,
+        d_actuator: float,
+        d_sensor_D: float,
+        d_sensor_v: float,
+    ) -> None:
+        """:meth:`record_step` with positional arguments (a keyword call costs ~0.7 µs)."""
         ns = round(t * 1e9)
         self._ego(_dumps({"t": t, "x": ego_x, "v": ego_v, "a": ego_a, "F": ego_F}, option=_OPT), ns)
         if lead_id is not None:
