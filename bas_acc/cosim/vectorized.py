@@ -1,0 +1,420 @@
+"""Fast Monte Carlo of the analytic world: many disturbance realizations of one run config.
+
+:func:`simulate_batch` integrates PIDB or PID in the analytic world for many
+seeds at once and agrees with :func:`bas_acc.cosim.loop.simulate` (with
+:class:`~bas_acc.cosim.analytic.AnalyticWorld` and the same controller) step by
+step: it repeats the loop's order of operations and the same floating-point
+expressions (PIDB's reciprocal-barrier integrator with its sub-step rule, the
+half-step z prediction, the trapezoidal integral, the follower's RK4, the
+collision and divergence rules). The lead does not depend on the follower, so
+its trajectory is taken once from the world itself; the disturbances come from
+:func:`bas_acc.disturbances.realize` (bit-identical to ``sample``).
+
+The per-realization loop is one plain Python function, compiled with numba
+when it is installed (about 100× the one-run loop) and run as is otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bas_acc.config import ControllerKind, RunConfig, WorldKind
+from bas_acc.errors import ConfigError
+
+__all__ = ["REASONS", "BatchResult", "supports", "lead_trajectory", "simulate_batch"]
+
+#: End reasons by code, as :class:`bas_acc.cosim.loop.RunResult` names them.
+REASONS: tuple[str, ...] = ("duration", "collision", "barrier_state_diverged", "non_finite_state")
+_CHUNK = 256  # realizations per disturbance realization call (memory: 3 × 256 × n_t floats)
+_VECTOR_CHANNELS = ("actuator", "actuator_force", "sensor_D", "sensor_v")
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-seed outcome of :func:`simulate_batch` (arrays of length ``len(seeds)``).
+
+    ``max_abs_z`` is NaN where no finite barrier state was seen (PID, or a
+    divergence at the first step); trajectories (``v``, ``D``, ``z``, each
+    (n_seeds, n_steps + 1), NaN after the end and where z is undefined) only
+    when requested.
+    """
+
+    seeds: tuple[int, ...]
+    steps: NDArray[np.int64]  # steps taken (the loop's RunResult.steps)
+    reason: NDArray[np.int64]  # index into REASONS
+    min_h: NDArray[np.float64]  # [m] min of D − τ_d·v over the recorded steps
+    violation_steps: NDArray[np.int64]  # recorded steps with h ≤ 0
+    first_violation_t: NDArray[np.float64]  # [s], NaN if none
+    max_abs_z: NDArray[np.float64]  # [-·m⁻¹] max |z| over the recorded steps
+    wall_s: float
+    v: NDArray[np.float64] | None = None
+    D: NDArray[np.float64] | None = None
+    z: NDArray[np.float64] | None = None
+
+    def reasons(self) -> list[str]:
+        """End reason of each seed, by name."""
+        return [REASONS[int(r)] for r in self.reason]
+
+
+def supports(cfg: RunConfig) -> str | None:
+    """``None`` if :func:`simulate_batch` can run ``cfg``, else why not (one line)."""
+    if cfg.world is not WorldKind.ANALYTIC:
+        return f"world {cfg.world.value} (only analytic)"
+    if cfg.controller not in (ControllerKind.PIDB, ControllerKind.PID):
+        return f"controller {cfg.controller.value} (only pidb, pid)"
+    for spec in cfg.disturbances:
+        channel = spec.split(":", 1)[0].strip()
+        if channel not in _VECTOR_CHANNELS:
+            return f"disturbance channel {channel!r} (only {', '.join(_VECTOR_CHANNELS)})"
+    return None
+
+
+def lead_trajectory(cfg: RunConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Lead position [m] and speed [m/s] at every step time, from the analytic world itself."""
+    from bas_acc.cosim.run import build_world
+    from bas_acc.vehicle import FollowerState
+
+    world = build_world(cfg)
+    n = int(round(cfg.duration / cfg.dt))
+    x, v = np.empty(n + 1), np.empty(n + 1)
+    snap = world.reset(seed=cfg.seed)
+    still = FollowerState(0.0, 0.0, 0.0)
+    for k in range(n + 1):
+        lead = snap.lead
+        x[k], v[k] = lead.x, lead.v
+        if k < n:
+            world.apply(still)
+            world.step()
+            snap = world.observe()
+    world.close()
+    return x, v
+
+
+# ------------------------------------------------------------------------ the kernel
+# Plain Python on floats, written exactly as PIDB/PID, the loop, step_follower and
+# integrate_reciprocal_barrier: numba compiles it without fastmath, so every
+# operation (and its order) is the same IEEE arithmetic as the one-run loop.
+
+
+def _reciprocal_barrier(
+    y: float, h0: float, h1: float, hdot0: float, hdot1: float, dt: float, gamma: float
+) -> float:
+    m0 = hdot0 * dt
+    m1 = hdot1 * dt
+    h_low = h0 if h0 < h1 else h1
+    stiffness = abs(gamma * (1.0 - 2.0 * y / h_low)) * dt
+    swing = abs(m1 - m0) / h_low
+    if not math.isfinite(stiffness + swing):
+        return math.nan
+    if stiffness < 0.5 and swing < 0.02:
+        h_mid = 0.5 * (h0 + h1) + 0.125 * (m0 - m1)
+        if h_mid <= 0.0:
+            h_mid = 0.5 * (h0 + h1)
+        hd_mid = (1.5 * (h1 - h0) - 0.25 * (m0 + m1)) / dt
+        k1 = hdot0 + gamma * y * (1.0 - y / h0)
+        y2 = y + 0.5 * dt * k1
+        k2 = hd_mid + gamma * y2 * (1.0 - y2 / h_mid)
+        y3 = y + 0.5 * dt * k2
+        k3 = hd_mid + gamma * y3 * (1.0 - y3 / h_mid)
+        y4 = y + dt * k3
+        k4 = hdot1 + gamma * y4 * (1.0 - y4 / h1)
+        return y + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    n = min(1000, int(max(stiffness / 0.5, swing / 0.02)) + 1)
+    ds = 1.0 / n
+    hs = ds * dt
+    inv_dt = 1.0 / dt
+    s = 0.0
+    for _ in range(n):
+        k1 = _rb_rhs(y, s, h0, h1, m0, m1, inv_dt, gamma)
+        k2 = _rb_rhs(y + 0.5 * hs * k1, s + 0.5 * ds, h0, h1, m0, m1, inv_dt, gamma)
+        k3 = _rb_rhs(y + 0.5 * hs * k2, s + 0.5 * ds, h0, h1, m0, m1, inv_dt, gamma)
+        k4 = _rb_rhs(y + hs * k3, s + ds, h0, h1, m0, m1, inv_dt, gamma)
+        y = y + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        s += ds
+    return y
+
+
+def _rb_rhs(
+    yv: float, s: float, h0: float, h1: float, m0: float, m1: float, inv_dt: float, gamma: float
+) -> float:
+    s2 = s * s
+    s3 = s2 * s
+    h = (2 * s3 - 3 * s2 + 1) * h0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * h1 + (s3 - s2) * m1
+    if h <= 0.0:
+        h = (1.0 - s) * h0 + s * h1
+    hd = (
+        (6 * s2 - 6 * s) * h0 + (3 * s2 - 4 * s + 1) * m0 + (6 * s - 6 * s2) * h1
+        + (3 * s2 - 2 * s) * m1
+    ) * inv_dt  # fmt: skip
+    return hd + gamma * yv * (1.0 - yv / h)
+
+
+def _kernel(
+    pidb: bool, gains: NDArray[np.float64], v_d: float, tau_d: float, gamma: float,
+    beta0: float, computed: bool, compensate: bool, emergency_decel: float,
+    M: float, f0: float, f1: float, f2: float, dt: float, n_steps: int, v0: float,
+    x_l: NDArray[np.float64], v_l: NDArray[np.float64],
+    d_u: NDArray[np.float64], d_D: NDArray[np.float64], d_v: NDArray[np.float64],
+    steps: NDArray[np.int64], reason: NDArray[np.int64], min_h: NDArray[np.float64],
+    viol: NDArray[np.int64], first_viol: NDArray[np.float64], max_z: NDArray[np.float64],
+    record: bool, rec_v: NDArray[np.float64], rec_D: NDArray[np.float64],
+    rec_z: NDArray[np.float64],
+) -> None:  # fmt: skip
+    KP, KI, KD, KB = gains[0], gains[1], gains[2], gains[3]
+    h2 = 0.5 * dt
+    for r in range(d_u.shape[0]):
+        # ---- world.reset and controller.reset
+        x_f, v, F = 0.0, v0, f0 + f1 * v0 + f2 * v0 * v0
+        a = (F - (f0 + f1 * v + f2 * v * v)) / M
+        D = x_l[0] - x_f
+        ended = False
+        v_o, D_o = v + d_v[r, 0], D + d_D[r, 0]
+        ie, t_prev, e_prev = 0.0, 0.0, v_o - v_d
+        hc = D_o - tau_d * v_o
+        hdot_c = v_l[0] - v_o - tau_d * a
+        y = hc
+        diverged = False
+        recovering = not hc > 0.0
+        zc = 1.0 / hc - beta0 if hc > 0.0 else math.nan
+        mh, nv, fv, mz = math.inf, 0, math.nan, math.nan
+        k, why = 0, 0
+        while True:
+            t = k * dt
+            if k > 0:
+                v_o, D_o = v + d_v[r, k], D + d_D[r, k]
+            # ---- controller.step
+            interval = t - t_prev
+            e = v_o - v_d
+            if interval > 0.0:
+                ie += 0.5 * (e_prev + e) * interval
+            e_prev = e
+            t_prev = t
+            if not pidb:
+                cmd = -(KP * e + KI * ie + KD * a)
+            else:
+                emergency = False
+                if recovering and D_o - tau_d * v_o > 0.0:  # _start_lead
+                    hc = D_o - tau_d * v_o
+                    hdot_c = v_l[k] - v_o - tau_d * a
+                    y = hc
+                    zc = 1.0 / hc - beta0
+                    diverged = False
+                    recovering = False
+                elif recovering:
+                    emergency = True
+                else:
+                    hn = D_o - tau_d * v_o
+                    hdot_n = v_l[k] - v_o - tau_d * a
+                    if not hn > 0.0:
+                        diverged = True
+                    elif computed:
+                        y = hn
+                    elif not diverged and interval > 0.0:
+                        y = _reciprocal_barrier(y, hc, hn, hdot_c, hdot_n, interval, gamma)
+                    hc = hn
+                    hdot_c = hdot_n
+                    if diverged or not (y > 0.0 and math.isfinite(y)):
+                        diverged = True
+                        zc = math.nan
+                    else:
+                        zc = 1.0 / y - beta0
+                if diverged or recovering:
+                    emergency = True
+                if not emergency:
+                    zf = zc
+                    if compensate:
+                        y_mid = y + 0.5 * dt * (hdot_c + gamma * y * (1.0 - y / hc))
+                        if y_mid < 0.5 * y:
+                            y_mid = 0.5 * y
+                        zf = 1.0 / y_mid - beta0
+                    cmd = -(KP * e + KI * ie + KD * a + KB * zf)
+                    if not math.isfinite(F + cmd * dt):
+                        diverged = True
+                        emergency = True
+                if emergency:
+                    F_target = -M * emergency_decel if v_o > 0.0 else min(F, 0.0)
+                    cmd = (F_target - F) / dt
+            u = cmd + d_u[r, k]
+            # ---- the loop's record of this step
+            h = D - tau_d * v
+            if h < mh:
+                mh = h
+            if h <= 0.0:
+                if nv == 0:
+                    fv = t
+                nv += 1
+            z_ok = pidb and not (diverged or recovering) and not math.isnan(zc)
+            if z_ok and not abs(zc) <= mz:
+                mz = abs(zc)
+            if record:
+                rec_v[r, k] = v
+                rec_D[r, k] = D
+                rec_z[r, k] = zc if z_ok else math.nan
+            if ended:
+                why = 1
+                break
+            if pidb and diverged:
+                why = 2
+                break
+            if k >= n_steps:
+                break
+            # ---- step_follower (RK4, u held over dt)
+            k1v = (F - f0 - f1 * v - f2 * v * v) / M
+            vb = v + h2 * k1v
+            Fh = F + h2 * u
+            k2v = (Fh - f0 - f1 * vb - f2 * vb * vb) / M
+            vc = v + h2 * k2v
+            k3v = (Fh - f0 - f1 * vc - f2 * vc * vc) / M
+            vd = v + dt * k3v
+            Fd = F + dt * u
+            k4v = (Fd - f0 - f1 * vd - f2 * vd * vd) / M
+            x1 = x_f + dt / 6.0 * (v + 2 * vb + 2 * vc + vd)
+            v1 = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            F1 = F + dt * u
+            if v1 < 0.0:
+                v1 = 0.0
+            if not (math.isfinite(v1) and math.isfinite(x1) and math.isfinite(F1)):
+                why = 3
+                break
+            # ---- world.step and observe
+            k += 1
+            x_f, v, F = x1, v1, F1
+            a = (F - (f0 + f1 * v + f2 * v * v)) / M
+            D = x_l[k] - x_f
+            if D <= 0.0:
+                ended = True
+        steps[r] = k
+        reason[r] = why
+        min_h[r] = mh
+        viol[r] = nv
+        first_viol[r] = fv
+        max_z[r] = mz
+
+
+_COMPILED: dict[str, Callable[..., None]] = {}
+
+
+def _compiled_kernel(use_numba: bool | None) -> tuple[Callable[..., None], bool]:
+    """The numba-compiled kernel (cached on disk), or the Python one without numba."""
+    if use_numba is False:
+        return _kernel, False
+    if "numba" not in _COMPILED:
+        try:
+            import numba
+        except ImportError:
+            if use_numba:
+                raise ConfigError("numba is not installed: pip install numba") from None
+            return _kernel, False
+        jit = numba.njit(cache=True, nogil=True)
+        g = globals()
+        rb_rhs = jit(_rb_rhs)
+        g_backup = (g["_rb_rhs"], g["_reciprocal_barrier"])
+        try:  # the jitted functions resolve their callees from module globals at compile time
+            g["_rb_rhs"] = rb_rhs
+            g["_reciprocal_barrier"] = jit(_reciprocal_barrier)
+            _COMPILED["numba"] = jit(_kernel)
+            _COMPILED["numba"].compile(_SIGNATURE)
+        finally:
+            g["_rb_rhs"], g["_reciprocal_barrier"] = g_backup
+    return _COMPILED["numba"], True
+
+
+_SIGNATURE = (
+    "void(boolean, float64[::1], float64, float64, float64, float64, boolean, boolean, float64, "
+    "float64, float64, float64, float64, float64, int64, float64, float64[::1], float64[::1], "
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], int64[::1], int64[::1], float64[::1], "
+    "int64[::1], float64[::1], float64[::1], boolean, float64[:, ::1], float64[:, ::1], "
+    "float64[:, ::1])"
+)
+
+
+def _controller_parameters(cfg: RunConfig) -> dict[str, Any]:
+    """The constants of the controller ``cfg`` builds, read from the controller itself."""
+    from bas_acc.controllers.pidb import PIDB, BarrierMode
+    from bas_acc.cosim.run import build_controller
+
+    ctrl = build_controller(cfg)
+    p = ctrl.params
+    out: dict[str, Any] = dict(v_d=ctrl.v_d, tau_d=ctrl.tau_d, M=p.M, f0=p.f0, f1=p.f1, f2=p.f2)
+    if isinstance(ctrl, PIDB):
+        if ctrl.force_bounds is not None or ctrl.braking_decel is not None or ctrl._beta0_initial:
+            raise ConfigError("simulate_batch runs PIDB without force bounds, braking_decel "
+                              "or beta0='initial'")  # fmt: skip
+        out.update(pidb=True, gains=np.array(ctrl.gains, dtype=np.float64), gamma=ctrl.gamma,
+                   beta0=ctrl.beta0, computed=ctrl.barrier_mode is BarrierMode.COMPUTED,
+                   compensate=ctrl.sample_hold_compensation,
+                   emergency_decel=ctrl.emergency_decel)  # fmt: skip
+    else:
+        out.update(pidb=False, gains=np.array((*ctrl.gains, 0.0), dtype=np.float64), gamma=1.0,
+                   beta0=0.0, computed=False, compensate=False, emergency_decel=1.0)  # fmt: skip
+    return out
+
+
+def simulate_batch(
+    cfg: RunConfig,
+    seeds: Sequence[int],
+    *,
+    record: bool = False,
+    use_numba: bool | None = None,
+    chunk: int = _CHUNK,
+    progress: Callable[[int], None] | None = None,
+) -> BatchResult:
+    """Run ``cfg`` (analytic world, PIDB or PID) once per seed, all on one core.
+
+    Each seed's run equals ``bas_acc.cosim.run.run(cfg with that seed)`` up to
+    rounding (in practice bit for bit). ``record`` keeps the trajectories of v,
+    D and z; ``use_numba`` None compiles when numba is installed; ``progress``
+    gets the number of seeds done after each chunk.
+    """
+    why = supports(cfg)
+    if why is not None:
+        raise ConfigError(f"simulate_batch cannot run {why}; use bas_acc.cosim.run.run")
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ConfigError("seeds must not be empty")
+    wall0 = time.perf_counter()
+    kernel, _ = _compiled_kernel(use_numba)
+    pars = _controller_parameters(cfg)
+    x_l, v_l = lead_trajectory(cfg)
+    n = x_l.size - 1
+    dt = float(cfg.dt)
+    t = np.arange(n + 1, dtype=np.float64) * dt
+    ns = len(seeds)
+    steps, reason, viol = (np.zeros(ns, np.int64) for _ in range(3))
+    min_h, first_viol, max_z = (np.zeros(ns) for _ in range(3))
+    shape = (ns, n + 1) if record else (0, 0)
+    rec = tuple(np.full(shape, np.nan) for _ in range(3))
+    zeros = np.zeros((min(chunk, ns), n + 1))
+    for lo in range(0, ns, chunk):
+        hi = min(ns, lo + chunk)
+        if cfg.disturbances:
+            from bas_acc.disturbances import realize
+
+            d = realize(cfg.disturbances, t, seeds[lo:hi], dt=dt)
+            d_u, d_D, d_v = (np.ascontiguousarray(d[k]) for k in ("actuator", "sensor_D",
+                                                                  "sensor_v"))  # fmt: skip
+        else:
+            d_u = d_D = d_v = zeros[: hi - lo]
+        sl = slice(lo, hi)
+        kernel(
+            pars["pidb"], pars["gains"], pars["v_d"], pars["tau_d"], pars["gamma"],
+            pars["beta0"], pars["computed"], pars["compensate"], pars["emergency_decel"],
+            pars["M"], pars["f0"], pars["f1"], pars["f2"], dt, n, float(cfg.initial[1]),
+            x_l, v_l, d_u, d_D, d_v, steps[sl], reason[sl], min_h[sl], viol[sl],
+            first_viol[sl], max_z[sl], record,
+            *(a[sl] if record else a for a in rec),
+        )  # fmt: skip
+        if progress is not None:
+            progress(hi)
+    return BatchResult(
+        seeds=seeds, steps=steps, reason=reason, min_h=min_h, violation_steps=viol,
+        first_violation_t=first_viol, max_abs_z=max_z, wall_s=time.perf_counter() - wall0,
+        v=rec[0] if record else None, D=rec[1] if record else None, z=rec[2] if record else None,
+    )  # fmt: skip
