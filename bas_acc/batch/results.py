@@ -1,0 +1,133 @@
+"""Where a batch keeps its results: one JSON file per finished run, and the table built from them.
+
+Layout of a batch folder::
+
+    DIR/spec.toml            the spec as given
+    DIR/runs/<id>.mcap       each run's log (renamed into place when complete)
+    DIR/results/<id>.json    each finished run's row (written to a temporary name, then
+                             os.replace: a killed batch leaves whole rows or none)
+    DIR/results.parquet      the table, one row per run in spec order (rebuilt from the
+    DIR/results.csv          JSON files at the end of every batch and every resume)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from bas_acc.batch.execute import METRIC_COLUMNS
+from bas_acc.batch.spec import BatchSpec
+
+__all__ = ["ResultStore", "write_table", "STATUSES"]
+
+STATUSES = ("ok", "failed", "timeout")
+_FIXED = ("world", "scenario", "controller")  # always columns, varied or not
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+class ResultStore:
+    """The results of one batch folder."""
+
+    def __init__(self, out: str | Path) -> None:
+        self.out = Path(out)
+        self.runs = self.out / "runs"
+        self.results = self.out / "results"
+
+    def prepare(self) -> None:
+        """Create the folders and remove temporary files a killed batch left."""
+        for folder in (self.runs, self.results):
+            folder.mkdir(parents=True, exist_ok=True)
+            for tmp in folder.glob(".*.tmp"):
+                tmp.unlink(missing_ok=True)
+
+    def mcap_path(self, run_id: str) -> Path:
+        """``DIR/runs/<id>.mcap``."""
+        return self.runs / f"{run_id}.mcap"
+
+    def write(self, row: dict[str, Any]) -> None:
+        """Store one finished row (and its shipped log, if any) atomically."""
+        row = dict(row)
+        data = row.pop("mcap_bytes", None)
+        if data is not None:
+            _atomic_write(self.mcap_path(row["id"]), data)
+        text = json.dumps(row, sort_keys=True, allow_nan=False, default=str)
+        _atomic_write(self.results / f"{row['id']}.json", text.encode())
+
+    def read(self) -> dict[str, dict[str, Any]]:
+        """Every stored row by id (a file that does not parse is ignored)."""
+        rows: dict[str, dict[str, Any]] = {}
+        if not self.results.is_dir():
+            return rows
+        for path in self.results.glob("*.json"):
+            try:
+                row = json.loads(path.read_text())
+            except (OSError, ValueError):
+                continue
+            if isinstance(row, dict) and row.get("status") in STATUSES:
+                rows[path.stem] = row
+        return rows
+
+    def has_results(self) -> bool:
+        """Whether the folder already holds rows of a batch."""
+        return self.results.is_dir() and any(self.results.glob("*.json"))
+
+
+def _column_values(values: list[Any]) -> Any:
+    import pyarrow as pa
+
+    plain = [json.dumps(v) if isinstance(v, (list, dict)) else v for v in values]
+    try:
+        return pa.array(plain)
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return pa.array([None if v is None else str(v) for v in plain], pa.string())
+
+
+def write_table(spec: BatchSpec, store: ResultStore) -> tuple[Path, Path, int]:
+    """Write ``results.parquet`` and ``results.csv`` from the stored rows of ``spec``'s runs.
+
+    Rows are in spec order; runs without a result yet are left out. Returns the two
+    paths and the number of rows.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    stored = store.read()
+    planned = [(r, stored[r.id]) for r in spec.runs if r.id in stored]
+    axes = [a for a in spec.axes if a not in _FIXED]
+    types = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": pa.bool_()}
+    cols: dict[str, Any] = {
+        "run": pa.array([r.number for r, _ in planned], pa.int64()),
+        "id": pa.array([r.id for r, _ in planned], pa.string()),
+    }
+    for key in axes:
+        cols[key] = _column_values([r.params.get(key) for r, _ in planned])
+    for key in _FIXED:
+        cols[key] = pa.array([str(getattr(r.config, key)) for r, _ in planned], pa.string())
+    cols["status"] = pa.array([row["status"] for _, row in planned], pa.string())
+    cols["error"] = pa.array([row.get("error") for _, row in planned], pa.string())
+    cols["wall_s"] = pa.array([row.get("wall_s") for _, row in planned], pa.float64())
+    for key, kind in METRIC_COLUMNS.items():
+        values = [row.get(key) for _, row in planned]
+        if kind == "float":
+            values = [None if v is None else float(v) for v in values]
+        cols[key] = pa.array(values, types[kind])
+    extra = sorted({k for _, row in planned for k in row} - set(cols) - {"path"})
+    for key in extra:
+        cols[key] = _column_values([row.get(key) for _, row in planned])
+    cols["path"] = pa.array([row.get("path") for _, row in planned], pa.string())
+    table = pa.table(cols)
+    parquet = store.out / "results.parquet"
+    csv = store.out / "results.csv"
+    for path, write in ((parquet, pq.write_table), (csv, pacsv.write_csv)):
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        write(table, tmp)
+        os.replace(tmp, path)
+    return parquet, csv, len(planned)

@@ -1,0 +1,226 @@
+"""``bas-acc batch``: run a batch spec, and ``bas-acc batch report`` to summarize its results.
+
+A typer sub-app whose default command is ``run``, so both literal forms work::
+
+    bas-acc batch SPEC.toml [--workers N | --scheduler ADDRESS] [--resume] [-o DIR]
+    bas-acc batch report RESULTS [--json] [--no-plots]
+
+(``bas-acc batch run SPEC.toml`` is the same as the first.) Register it with
+``app.add_typer(batch_app, name="batch")``. Bad input prints one line on stderr
+and exits 2; ``--json`` prints exactly one JSON object on stdout.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import click
+import typer
+from typer.core import TyperGroup
+
+from bas_acc.errors import BasAccError
+
+__all__ = ["batch_app", "batch_run_cmd", "batch_report_cmd", "main"]
+
+
+class _DefaultRunGroup(TyperGroup):
+    """A group that treats ``batch SPEC.toml ...`` as ``batch run SPEC.toml ...``."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        if args and args[0] not in self.commands and args[0] not in ("--help",):
+            args = ["run", *args]
+        return super().parse_args(ctx, args)
+
+
+batch_app = typer.Typer(
+    cls=_DefaultRunGroup,
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Run a batch spec (grid or samples) on a process pool or a Dask cluster; report on it.",
+)
+
+
+def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """One line on stderr and exit 2 for bad input; 130 on Ctrl-C."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except BasAccError as exc:
+            text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            typer.echo(f"error: {text}", err=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt:
+            typer.echo("error: interrupted (finished runs are kept; --resume goes on)", err=True)
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+def _print_json(obj: Any) -> None:
+    sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+
+
+class _Bar:
+    """A rich progress bar on stderr: runs done, failed, ETA."""
+
+    def __init__(self, title: str) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("runs · [red]{task.fields[failed]} failed[/red] ·"),
+            TimeElapsedColumn(),
+            TextColumn("· ETA"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+        )
+        self.title = title
+        self.task: Any = None
+
+    def __call__(self, done: int, failed: int, total: int) -> None:
+        if self.task is None:
+            self.progress.start()
+            # the ETA comes from the runs finished here (rich's speed), not the skipped ones
+            self.task = self.progress.add_task(
+                self.title, total=total, completed=done, failed=failed
+            )
+        self.progress.update(self.task, completed=done, failed=failed)
+
+    def close(self) -> None:
+        self.progress.stop()
+
+
+@batch_app.command("run")
+@_one_line
+def batch_run_cmd(
+    spec: Annotated[Path, typer.Argument(help="the batch spec (.toml)", show_default=False)],
+    workers: Annotated[
+        int | None, typer.Option(help="local worker processes (default: one per CPU)")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="a Dask scheduler address, e.g. tcp://host:8786")
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option(help="continue DIR: run only what has no result yet")
+    ] = False,
+    retry_failed: Annotated[
+        bool, typer.Option(help="with --resume, also rerun failed and timed-out runs")
+    ] = False,
+    out: Annotated[
+        Path | None, typer.Option("-o", "--out", help="batch folder (default: logs/batch-NAME)")
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option(help="check and expand the spec, print the run count, run nothing")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON summary object")] = False,
+) -> None:
+    """Run every run of a batch spec; one row per run in DIR/results.parquet and .csv."""
+    from bas_acc.batch import load_batch_spec, run_batch
+    from bas_acc.errors import ConfigError
+
+    if workers is not None and scheduler is not None:
+        raise ConfigError("give --workers or --scheduler, not both")
+    if retry_failed and not resume:
+        raise ConfigError("--retry-failed needs --resume")
+    plan = load_batch_spec(spec)
+    if dry_run:
+        summary = {"spec": str(spec), "name": plan.name, "runs": len(plan.runs),
+                   "merged": plan.merged, "axes": list(plan.axes)}  # fmt: skip
+        if as_json:
+            _print_json(summary)
+        else:
+            typer.echo(f"{spec}: {len(plan.runs)} runs over {', '.join(plan.axes) or 'no axes'}")
+        return
+    bar = _Bar(plan.name)
+    try:
+        result = run_batch(plan, out, workers=workers, scheduler=scheduler, resume=resume,
+                           retry_failed=retry_failed, on_progress=bar)  # fmt: skip
+    finally:
+        bar.close()
+    if as_json:
+        _print_json(result.to_dict())
+        return
+    typer.echo(
+        f"{result.runs} runs ({result.ran} run now, {result.skipped} already done): "
+        f"{result.ok} ok, {result.failed} failed, {result.timeout} timed out"
+        + (f", {result.missing} missing" if result.missing else "")
+        + f" in {result.wall_s:.1f} s"
+    )
+    typer.echo(str(result.table))
+
+
+@batch_app.command("report")
+@_one_line
+def batch_report_cmd(
+    results: Annotated[
+        Path, typer.Argument(help="a batch folder or its results.parquet", show_default=False)
+    ],
+    plots: Annotated[bool, typer.Option(help="write the PNG pictures next to the table")] = True,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """Summarize a batch per controller and scenario: violation rate, min h, comfort."""
+    from bas_acc.batch import batch_report
+
+    report = batch_report(results, plots=plots)
+    if as_json:
+        _print_json(report)
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    def f(x: Any, nd: int = 3) -> str:
+        return "—" if x is None else f"{x:.{nd}f}"
+
+    table = Table(title=f"{report['results']}: {report['runs']} runs, {report['ok']} ok")
+    for name in (
+        "controller",
+        "scenario",
+        "runs",
+        "ok",
+        "violation rate",
+        "min h min [m]",
+        "min h p5 [m]",
+        "min h median [m]",
+        "max |a|/g median",
+        "RMS jerk median",
+    ):
+        table.add_column(name, justify="left" if name in ("controller", "scenario") else "right")
+    for g in report["groups"]:
+        rate = g["violation_rate"]
+        table.add_row(
+            g["controller"], g["scenario"], str(g["runs"]), str(g["ok"]),
+            "—" if rate is None else f"{100 * rate:.1f} %",
+            f(g["min_h_m"]["min"]), f(g["min_h_m"]["p5"]), f(g["min_h_m"]["median"]),
+            f(g["max_abs_accel_g_median"]), f(g["rms_jerk_mps3_median"], 2),
+        )  # fmt: skip
+    console = Console()
+    console.print(table)
+    for p in report["plots"]:
+        console.print(p)
+
+
+def main() -> None:
+    """``python -m bas_acc.cli_batch`` (before ``batch`` is registered on ``bas-acc``)."""
+    batch_app()
+
+
+if __name__ == "__main__":
+    main()
