@@ -1,0 +1,201 @@
+"""The ``bas-acc robustness`` command: an IS³ sweep over ‖d‖∞, hold time, seeds and controllers.
+
+A plain typer function, registered in :mod:`bas_acc.cli` with
+``app.command("robustness")(robustness_cmd)``. Bad input prints one line on
+stderr and exits 2; ``--json`` prints exactly one JSON object on stdout.
+Writes ``robustness.csv``, ``robustness.json`` and ``robustness.png`` into ``-o DIR``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+__all__ = ["robustness_cmd"]
+
+
+def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """:func:`bas_acc.cli._one_line_errors`, looked up at call time (no import cycle)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from bas_acc.cli import _one_line_errors
+
+        return _one_line_errors(fn)(*args, **kwargs)
+
+    return wrapper
+
+
+class _Progress:
+    """A rich progress bar on stderr that appears once a sweep has run a second."""
+
+    def __init__(self, after_s: float = 1.0) -> None:
+        import time
+
+        self._clock = time.perf_counter
+        self.t0, self.after_s = self._clock(), after_s
+        self.bar: Any = None
+        self.task: Any = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            if self._clock() - self.t0 < self.after_s or done >= total:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(
+                TextColumn("robustness"),
+                BarColumn(),
+                TextColumn("{task.completed:.0f}/{task.total:.0f} runs"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task("robustness", total=total)
+        self.bar.update(self.task, completed=done)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _table(result: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    cfg = result.config
+    unit = "" if cfg.unit == "1" else f" [{cfg.unit}]"
+    table = Table(title=f"robustness · {len(cfg.seeds)} seeds · {cfg.channel.value}")
+    for col in ("controller", "hold [s]", f"‖d‖∞{unit}", "max |z|", "min h [m]", "violations",
+                "diverged", "safe"):  # fmt: skip
+        table.add_column(col, justify="left" if col == "controller" else "right")
+    for r in result.rows:
+        z = "—" if r.max_abs_z is None else f"{r.max_abs_z:.4g}"
+        table.add_row(
+            r.controller, f"{r.hold_s:g}", f"{r.amplitude:g}",
+            z + (" (diverged)" if r.diverged else ""),
+            "—" if r.min_h_m is None else f"{r.min_h_m:.3f}",
+            f"{r.violations}/{r.n_seeds}", f"{r.diverged}/{r.n_seeds}", "yes" if r.safe else "no",
+        )  # fmt: skip
+    console = Console()
+    console.print(table)
+    alpha = Table(title="α_u: largest ‖d‖∞ up to which every seed stayed safe")
+    for col in ("controller", "hold [s]", f"α_u{unit}", f"first unsafe{unit}"):
+        alpha.add_column(col, justify="left" if col == "controller" else "right")
+    for a in result.alpha_u:
+        alpha.add_row(
+            a["controller"], f"{a['hold_s']:g}",
+            "none safe" if a["alpha_u"] is None else f"{a['alpha_u']:g}",
+            "—" if a["first_unsafe"] is None else f"{a['first_unsafe']:g}",
+        )  # fmt: skip
+    console.print(alpha)
+    for k, v in result.files.items():
+        console.print(f"{k}: {v}")
+
+
+@_one_line
+def robustness_cmd(
+    amplitudes: Annotated[
+        str, typer.Option(help="‖d‖∞ values A1,A2,... in --unit (default M·g on actuator)")
+    ],
+    seeds: Annotated[int, typer.Option(help="realizations per point: seeds SEED..SEED+N-1")],
+    hold: Annotated[
+        str, typer.Option(help="hold times S1,S2,... [s] of each draw (0: one per step)")
+    ] = "0.01,0.1,1",
+    controllers: Annotated[
+        str, typer.Option(help="NAME[:GAINS],... of pidb | pid | cbf-qp | idm")
+    ] = "pidb,pid,cbf-qp",
+    channel: Annotated[
+        str, typer.Option(help="actuator | actuator_force | sensor_D | sensor_v")
+    ] = "actuator",
+    shape: Annotated[
+        str, typer.Option(help="uniform | gauss | a template like 'decaying(amp={amp}, "
+                               "hold={hold}, rate=0.1)'")  # fmt: skip
+    ] = "uniform",
+    unit: Annotated[
+        str | None, typer.Option(help="unit of the amplitudes, e.g. M*g (actuator default) or 1")
+    ] = None,
+    world: Annotated[str, typer.Option(help="analytic | sumo | highway")] = "analytic",
+    scenario: Annotated[str | None, typer.Option(help="scenario name")] = None,
+    sumo_config: Annotated[str | None, typer.Option(help="a .sumocfg instead")] = None,
+    ego: Annotated[str | None, typer.Option(help="id of the follower vehicle")] = None,
+    gains: Annotated[str | None, typer.Option(help="default gains K1 | K2 | KP,KI,KD,KB")] = None,
+    initial: Annotated[str | None, typer.Option(help="V_LEAD,V_EGO,GAP (analytic)")] = None,
+    lead: Annotated[str | None, typer.Option(help="lead profile (analytic)")] = None,
+    v_desired: Annotated[float | None, typer.Option(help="desired speed v_d [m/s]")] = None,
+    tau: Annotated[float | None, typer.Option(help="time headway τ_d [s]")] = None,
+    gamma: Annotated[float | None, typer.Option(help="barrier-state gain γ")] = None,
+    barrier_mode: Annotated[str | None, typer.Option(help="integrated | computed")] = None,
+    disturbance: Annotated[
+        list[str] | None, typer.Option(help="extra disturbance in every run (repeatable)")
+    ] = None,
+    duration: Annotated[float | None, typer.Option(help="simulated time [s]")] = None,
+    dt: Annotated[float | None, typer.Option(help="control period [s]")] = None,
+    seed: Annotated[int | None, typer.Option(help="first seed")] = None,
+    config: Annotated[Path | None, typer.Option(help="run.toml with run options")] = None,
+    workers: Annotated[int, typer.Option(help="processes for one-run-loop controllers")] = 1,
+    out: Annotated[
+        Path | None, typer.Option("-o", "--out", help="output folder (default logs/robustness-TIME)")
+    ] = None,
+    plot: Annotated[Path | None, typer.Option(help="PNG path (default DIR/robustness.png)")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the table as one JSON object")] = False,
+) -> None:
+    """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
+    from bas_acc.config import load_run_toml
+    from bas_acc.cosim.run import resolve_run_config
+    from bas_acc.errors import ConfigError
+    from bas_acc.robustness import (
+        SweepConfig,
+        parse_controllers,
+        parse_floats,
+        plot_sweep,
+        run_sweep,
+        write_csv,
+        write_json,
+    )
+
+    if isinstance(seeds, bool) or seeds < 1:
+        raise ConfigError(f"seeds must be an integer >= 1, got seeds={seeds!r}")
+    if workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1, got workers={workers!r}")
+    given: dict[str, Any] = load_run_toml(config) if config else {}
+    cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego, gains=gains,
+               initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, gamma=gamma,
+               barrier_mode=barrier_mode, duration=duration, dt=dt, seed=seed,
+               disturbances=tuple(disturbance) if disturbance else None)  # fmt: skip
+    given.update({k: v for k, v in cli.items() if v is not None})
+    base = resolve_run_config(**given, record=False)
+    sweep = SweepConfig(
+        base=base,
+        amplitudes=parse_floats(amplitudes, "amplitudes"),
+        seeds=tuple(range(base.seed, base.seed + seeds)),
+        controllers=parse_controllers(controllers, base.gains),
+        holds=parse_floats(hold, "hold"),
+        channel=channel,  # type: ignore[arg-type]
+        shape=shape,
+        unit=unit,
+    )
+    folder = out or Path("logs") / f"robustness-{_dt.datetime.now():%Y%m%d-%H%M%S}"
+    progress = _Progress()
+    try:
+        result = run_sweep(sweep, workers=workers, progress=progress)
+    finally:
+        progress.close()
+    csv_path = write_csv(result, folder / "robustness.csv")
+    png_path = plot_sweep(result, plot or folder / "robustness.png")
+    result.files = {"csv": str(csv_path), "png": str(png_path),
+                    "json": str(folder / "robustness.json")}  # fmt: skip
+    write_json(result, folder / "robustness.json")
+    if as_json:
+        from bas_acc.cli import _print_json
+
+        _print_json(result.to_dict())
+    else:
+        _table(result)
