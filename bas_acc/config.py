@@ -64,7 +64,7 @@ class RunConfig:
     SUMO scenarios take their initial state from their routes.
     """
 
-    world: WorldKind = WorldKind.ANALYTIC
+    world: WorldKind = WorldKind.SUMO
     scenario: str = "paper"
     sumo_config: str | None = None
     ego: str = "ego"

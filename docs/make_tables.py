@@ -48,8 +48,8 @@ def sumo_table(folder: Path) -> str:
     from bas_acc.cosim.scenarios import list_scenarios
 
     rows = [
-        "| scenario | controller | min h [m] | min time headway [s] | violations "
-        "| violation time [s] | collisions | end |",
+        "| scenario (τ) | controller | min h [m] | min time headway [s] | violations "
+        "(of them cut-ins) | violation time [s] | collisions | end |",
         "|---|---|---|---|---|---|---|---|",
     ]
     ctrls = CONTROLLERS[:4] + [("sumo-acc (SUMO's ACC model)", dict(controller="sumo-acc"))]
@@ -57,12 +57,18 @@ def sumo_table(folder: Path) -> str:
         for label, opts in ctrls:
             cfg = resolve_run_config(world="sumo", scenario=sc.name, **opts)
             out = run(cfg, out=folder / f"{sc.name}-{label.split()[0]}.mcap")
-            s = summarize(read_log(out.path))
+            log = read_log(out.path)
+            s = summarize(log)
             v = s["violations"]
+            cut_ins = sum(
+                1
+                for e in log.events
+                if e["kind"] == "violation" and (e["detail"] or {}).get("cause") == "cut_in"
+            )
             rows.append(
-                f"| {sc.name} | {label} | {_fmt(s['min_h_m'])} | {_fmt(s['min_time_headway_s'])} "
-                f"| {v['count']} | {_fmt(v['total_s'], 2)} | {s['collisions']} "
-                f"| {s['end_reason']} |"
+                f"| {sc.name} ({sc.tau_d:g} s) | {label} | {_fmt(s['min_h_m'])} "
+                f"| {_fmt(s['min_time_headway_s'])} | {v['count']} ({cut_ins}) "
+                f"| {_fmt(v['total_s'], 2)} | {s['collisions']} | {s['end_reason']} |"
             )
     return "\n".join(rows)
 

@@ -11,6 +11,7 @@ def test_defaults_are_the_paper_scenario():
     assert cfg.initial == (10.0, 18.0, 150.0)
     assert (cfg.v_desired, cfg.tau_d, cfg.dt) == (22.0, 1.8, 0.01)
     assert cfg.controller is ControllerKind.PIDB and cfg.gains == "K2"
+    assert cfg.world is WorldKind.SUMO and cfg.scenario == "paper"  # `bas-acc run` default
 
 
 @pytest.mark.parametrize(
@@ -26,7 +27,10 @@ def test_defaults_are_the_paper_scenario():
         ({"seed": -3}, "seed must be an integer >= 0, got seed=-3"),
         ({"duration": "long"}, "duration must be a number, got duration='long'"),
         ({"colour": "red"}, "unknown run option 'colour'"),
-        ({"controller": "sumo-acc"}, "controller sumo-acc needs world sumo or highway"),
+        (
+            {"controller": "sumo-acc", "world": "analytic"},
+            "controller sumo-acc needs world sumo or highway",
+        ),
     ],
 )
 def test_bad_values_fail_with_one_line(overrides, message):
