@@ -27,6 +27,7 @@ def _fmt(x: float | None, nd: int = 3) -> str:
 
 
 def analytic_table(folder: Path) -> str:
+    """The paper scenario in the analytic world, one row per controller."""
     rows = [
         "| controller | min h [m] | min time headway [s] | max \\|a\\|/g | RMS jerk [m/s³] "
         "| violations | collisions |",
@@ -45,6 +46,7 @@ def analytic_table(folder: Path) -> str:
 
 
 def sumo_table(folder: Path) -> str:
+    """Every bundled SUMO scenario, one row per controller."""
     from bas_acc.cosim.scenarios import list_scenarios
 
     rows = [

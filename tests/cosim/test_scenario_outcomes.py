@@ -28,7 +28,7 @@ def test_pidb_k2_violates_only_after_cut_ins_and_recovers(tmp_path, scenario):
 
 
 def test_cut_in_inside_the_unsafe_set_is_recorded_and_recovered(tmp_path):
-    """K1 follows closer than K2, so on highway_merge (seed 0) a car cuts in inside its unsafe set."""
+    """K1 follows closer than K2: on highway_merge (seed 0) a car cuts in inside its unsafe set."""
     cfg = resolve_run_config(world="sumo", scenario="highway_merge", gains="K1", seed=0)
     log = read_log(run(cfg, out=tmp_path / "k1.mcap").path)
     events = _violations(log)
