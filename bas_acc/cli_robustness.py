@@ -116,8 +116,10 @@ def robustness_cmd(
         str, typer.Option(help="actuator | actuator_force | sensor_D | sensor_v")
     ] = "actuator",
     shape: Annotated[
-        str, typer.Option(help="uniform | gauss | a template like 'decaying(amp={amp}, "
-                               "hold={hold}, rate=0.1)'")  # fmt: skip
+        str,
+        typer.Option(
+            help="uniform | gauss | a template like 'decaying(amp={amp}, hold={hold}, rate=0.1)'"
+        ),  # fmt: skip
     ] = "uniform",
     unit: Annotated[
         str | None, typer.Option(help="unit of the amplitudes, e.g. M*g (actuator default) or 1")
@@ -142,10 +144,13 @@ def robustness_cmd(
     config: Annotated[Path | None, typer.Option(help="run.toml with run options")] = None,
     workers: Annotated[int, typer.Option(help="processes for one-run-loop controllers")] = 1,
     out: Annotated[
-        Path | None, typer.Option("-o", "--out", help="output folder (default logs/robustness-TIME)")
+        Path | None,
+        typer.Option("-o", "--out", help="output folder (default logs/robustness-TIME)"),
     ] = None,
     plot: Annotated[Path | None, typer.Option(help="PNG path (default DIR/robustness.png)")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print the table as one JSON object")] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="print the table as one JSON object")
+    ] = False,
 ) -> None:
     """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
     from bas_acc.config import load_run_toml

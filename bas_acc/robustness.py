@@ -6,7 +6,7 @@ realization (the stream depends on the seed only, see
 disturbances. A row reports max |z| (the barrier state, PIDB only), min h,
 how many seeds violated ``h = D − τ_d·v > 0``, how many ended because the
 barrier state diverged, and the per-(controller, hold) empirical safe
-disturbance level :math:`\\alpha_u`: the largest swept amplitude up to which
+disturbance level α_u: the largest swept amplitude up to which
 every amplitude was safe for every seed (no violation, no divergence).
 
 Runs go the fastest way that gives the loop's numbers: the analytic world with
@@ -127,7 +127,9 @@ class SweepConfig:
             set_(self, "channel", Channel(self.channel))
         except ValueError:
             allowed = ", ".join(c.value for c in Channel if c is not Channel.LEAD)
-            raise ConfigError(f"channel must be one of {allowed}, got channel={self.channel!r}")
+            raise ConfigError(
+                f"channel must be one of {allowed}, got channel={self.channel!r}"
+            ) from None
         if self.channel is Channel.LEAD:
             raise ConfigError("channel lead is not swept by amplitude; use --disturbance")
         if self.unit is None:
@@ -283,11 +285,15 @@ def _run_stats(cfg: RunConfig, seed: int) -> tuple[str, float, bool, float]:
 
 
 def _seed_stats(
-    cfg: RunConfig, seeds: Sequence[int], workers: int, advance: Callable[[int], None]
+    cfg: RunConfig,
+    seeds: Sequence[int],
+    workers: int,
+    advance: Callable[[int], None],
+    vectorized: bool,
 ) -> tuple[list[tuple[str, float, bool, float]], str]:
     from bas_acc.cosim.vectorized import simulate_batch, supports
 
-    if supports(cfg) is None:
+    if vectorized and supports(cfg) is None:
         done = [0]
 
         def tick(n: int) -> None:
@@ -363,10 +369,13 @@ def run_sweep(
     *,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    vectorized: bool = True,
 ) -> SweepResult:
     """Run every (controller, hold, amplitude, seed) of ``cfg``; ``progress(done, total)``.
 
     A zero amplitude without other disturbances is deterministic and runs once.
+    ``vectorized=False`` sends PIDB and PID through the one-run loop too;
+    ``workers`` > 1 runs one-run-loop seeds in a process pool.
     """
     n = len(cfg.seeds)
     total = len(cfg.controllers) * len(cfg.holds) * len(cfg.amplitudes) * n
@@ -396,7 +405,7 @@ def run_sweep(
                     run_cfg = make_run_config(cfg.base, controller=c.kind, gains=c.gains,
                                               disturbances=dist, record=False)  # fmt: skip
                     seeds = cfg.seeds[:1] if quiet else cfg.seeds
-                    stats, path = _seed_stats(run_cfg, seeds, workers, advance)
+                    stats, path = _seed_stats(run_cfg, seeds, workers, advance, vectorized)
                     if quiet:
                         advance(n - 1)
                         cache[key] = (stats, path)
@@ -430,7 +439,7 @@ def write_json(result: SweepResult, path: str | Path) -> Path:
 
 
 def plot_sweep(result: SweepResult, path: str | Path, *, title: str | None = None) -> Path:
-    """max |z| and min h against ‖d‖∞ (log x), one curve per (controller, hold).
+    """Max |z| and min h against ‖d‖∞ (log x), one curve per (controller, hold).
 
     Zero amplitudes are left out (log axis); a point whose barrier state
     diverged for some seed is drawn as ×, at the top of the max |z| panel.
@@ -480,8 +489,12 @@ def plot_sweep(result: SweepResult, path: str | Path, *, title: str | None = Non
     ax_h.legend(fontsize=7, loc="lower left")
     ax_z.legend(fontsize=7, loc="upper left")
     base = cfg.base
-    fig.suptitle(title or (f"{base.world.value} · {base.scenario} · {len(cfg.seeds)} seeds · "
-                           f"{cfg.template.split('(')[0]} disturbance · dt {base.dt:g} s"))  # fmt: skip
+    shape = cfg.template.split("(")[0]
+    default = (
+        f"{base.world.value} · {base.scenario} · {len(cfg.seeds)} seeds · "
+        f"{shape} disturbance · dt {base.dt:g} s"
+    )
+    fig.suptitle(title or default)
     fig.tight_layout()
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)

@@ -146,7 +146,12 @@ def _rb_rhs(
 ) -> float:
     s2 = s * s
     s3 = s2 * s
-    h = (2 * s3 - 3 * s2 + 1) * h0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * h1 + (s3 - s2) * m1
+    h = (
+        (2 * s3 - 3 * s2 + 1) * h0
+        + (s3 - 2 * s2 + s) * m0
+        + (3 * s2 - 2 * s3) * h1
+        + (s3 - s2) * m1
+    )
     if h <= 0.0:
         h = (1.0 - s) * h0 + s * h1
     hd = (
@@ -312,7 +317,7 @@ def _compiled_kernel(use_numba: bool | None) -> tuple[Callable[..., None], bool]
             if use_numba:
                 raise ConfigError("numba is not installed: pip install numba") from None
             return _kernel, False
-        jit = numba.njit(cache=True, nogil=True)
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
         g = globals()
         rb_rhs = jit(_rb_rhs)
         g_backup = (g["_rb_rhs"], g["_reciprocal_barrier"])
