@@ -183,35 +183,39 @@ def batch_report_cmd(
     if as_json:
         _print_json(report)
         return
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
     def f(x: Any, nd: int = 3) -> str:
         return "—" if x is None else f"{x:.{nd}f}"
 
-    table = Table(title=f"{report['results']}: {report['runs']} runs, {report['ok']} ok")
-    for name in (
-        "controller",
-        "scenario",
-        "runs",
-        "ok",
-        "violation rate",
-        "min h min [m]",
-        "min h p5 [m]",
-        "min h median [m]",
-        "max |a|/g median",
-        "RMS jerk median",
-    ):
-        table.add_column(name, justify="left" if name in ("controller", "scenario") else "right")
+    headers = ("controller", "scenario", "runs", "ok", "viol.", "min h", "p5 h", "med. h",
+               "|a|/g", "jerk")  # fmt: skip
+    rows = []
     for g in report["groups"]:
         rate = g["violation_rate"]
-        table.add_row(
+        h = g["min_h_m"]
+        rows.append((
             g["controller"], g["scenario"], str(g["runs"]), str(g["ok"]),
-            "—" if rate is None else f"{100 * rate:.1f} %",
-            f(g["min_h_m"]["min"]), f(g["min_h_m"]["p5"]), f(g["min_h_m"]["median"]),
+            "—" if rate is None else f"{100 * rate:.0f}%",
+            f(h["min"], 2), f(h["p5"], 2), f(h["median"], 2),
             f(g["max_abs_accel_g_median"]), f(g["rms_jerk_mps3_median"], 2),
-        )  # fmt: skip
+        ))  # fmt: skip
+    table = Table(
+        title=f"{report['results']}: {report['runs']} runs, {report['ok']} ok",
+        caption="viol.: share of ok runs with a violation or a collision; "
+        "h = D − τ·v \\[m]; |a|/g and RMS jerk \\[m/s³] are medians",
+        box=box.SIMPLE_HEAD,
+    )
+    for i, name in enumerate(headers):
+        width = max(len(name), *(len(r[i]) for r in rows)) if rows else len(name)
+        table.add_column(name, justify="left" if i < 2 else "right", min_width=width)
+    for r in rows:
+        table.add_row(*r)
     console = Console()
+    console.width = max(console.width, 2 + sum(c.min_width or 0 for c in table.columns)
+                        + 3 * len(headers))  # fmt: skip
     console.print(table)
     for p in report["plots"]:
         console.print(p)

@@ -42,7 +42,7 @@ def run_dask(
         return
     shipped = [RunTask(t.id, t.config, None, timeout_s=t.timeout_s, ship_log=True) for t in tasks]
     try:
-        client = Client(scheduler, timeout="20s")
+        client = Client(scheduler)  # waits distributed.comm.timeouts.connect (30 s)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
     with client:
