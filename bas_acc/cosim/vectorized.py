@@ -10,8 +10,12 @@ collision and divergence rules). The lead does not depend on the follower, so
 its trajectory is taken once from the world itself; the disturbances come from
 :func:`bas_acc.disturbances.realize` (bit-identical to ``sample``).
 
-The per-realization loop is one plain Python function, compiled with numba
-when it is installed (about 100× the one-run loop) and run as is otherwise.
+The kernel is one plain Python function that advances all realizations
+("lanes") of a chunk together, step by step, so the CPU overlaps their
+independent chains of divisions; it is compiled with numba when installed
+(about 100× the one-run loop, 200× the uncompiled kernel) and runs as is
+otherwise. The next chunk's disturbances are realized in a helper thread while
+the compiled kernel runs without the GIL.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,7 +37,7 @@ __all__ = ["REASONS", "BatchResult", "supports", "lead_trajectory", "simulate_ba
 
 #: End reasons by code, as :class:`bas_acc.cosim.loop.RunResult` names them.
 REASONS: tuple[str, ...] = ("duration", "collision", "barrier_state_diverged", "non_finite_state")
-_CHUNK = 256  # realizations per disturbance realization call (memory: 3 × 256 × n_t floats)
+_CHUNK = 128  # lanes per kernel call (memory: 2 chunks × 6 × 128 × n_t floats in flight)
 _VECTOR_CHANNELS = ("actuator", "actuator_force", "sensor_D", "sensor_v")
 
 
@@ -161,6 +166,12 @@ def _rb_rhs(
     return hd + gamma * yv * (1.0 - yv / h)
 
 
+# columns of the per-lane float state
+_X, _V, _F, _A, _D, _IE, _TP, _EP, _HC, _HD, _Y, _ZC, _MH, _FV, _MZ = range(15)
+# columns of the per-lane integer state
+_END, _DIV, _REC, _NV = range(4)
+
+
 def _kernel(
     pidb: bool, gains: NDArray[np.float64], v_d: float, tau_d: float, gamma: float,
     beta0: float, computed: bool, compensate: bool, emergency_decel: float,
@@ -172,28 +183,43 @@ def _kernel(
     record: bool, rec_v: NDArray[np.float64], rec_D: NDArray[np.float64],
     rec_z: NDArray[np.float64],
 ) -> None:  # fmt: skip
+    """All lanes advance together, step by step (``d_*`` are (n_steps + 1, lanes)).
+
+    The lanes are independent, so the CPU overlaps one lane's chain of divisions
+    with the next lane's: about 3× one lane at a time.
+    """
     KP, KI, KD, KB = gains[0], gains[1], gains[2], gains[3]
     h2 = 0.5 * dt
-    for r in range(d_u.shape[0]):
+    lanes = d_u.shape[1]
+    S = np.empty((lanes, 15))
+    I = np.zeros((lanes, 4), np.int64)  # noqa: E741
+    live = np.empty(lanes, np.int64)
+    for r in range(lanes):
         # ---- world.reset and controller.reset
-        x_f, v, F = 0.0, v0, f0 + f1 * v0 + f2 * v0 * v0
+        v = v0
+        F = f0 + f1 * v0 + f2 * v0 * v0
         a = (F - (f0 + f1 * v + f2 * v * v)) / M
-        D = x_l[0] - x_f
-        ended = False
-        v_o, D_o = v + d_v[r, 0], D + d_D[r, 0]
-        ie, t_prev, e_prev = 0.0, 0.0, v_o - v_d
+        D = x_l[0] - 0.0
+        v_o, D_o = v + d_v[0, r], D + d_D[0, r]
         hc = D_o - tau_d * v_o
-        hdot_c = v_l[0] - v_o - tau_d * a
-        y = hc
-        diverged = False
-        recovering = not hc > 0.0
-        zc = 1.0 / hc - beta0 if hc > 0.0 else math.nan
-        mh, nv, fv, mz = math.inf, 0, math.nan, math.nan
-        k, why = 0, 0
-        while True:
-            t = k * dt
-            if k > 0:
-                v_o, D_o = v + d_v[r, k], D + d_D[r, k]
+        S[r, _X], S[r, _V], S[r, _F], S[r, _A], S[r, _D] = 0.0, v, F, a, D
+        S[r, _IE], S[r, _TP], S[r, _EP] = 0.0, 0.0, v_o - v_d
+        S[r, _HC], S[r, _HD], S[r, _Y] = hc, v_l[0] - v_o - tau_d * a, hc
+        S[r, _ZC] = 1.0 / hc - beta0 if hc > 0.0 else math.nan
+        S[r, _MH], S[r, _FV], S[r, _MZ] = math.inf, math.nan, math.nan
+        I[r, _REC] = 0 if hc > 0.0 else 1
+        live[r] = r
+    n_live = lanes
+    for k in range(n_steps + 1):
+        t = k * dt
+        j = 0
+        for q in range(n_live):
+            r = live[q]
+            x_f, v, F, a, D = S[r, _X], S[r, _V], S[r, _F], S[r, _A], S[r, _D]
+            ie, t_prev, e_prev = S[r, _IE], S[r, _TP], S[r, _EP]
+            hc, hdot_c, y, zc = S[r, _HC], S[r, _HD], S[r, _Y], S[r, _ZC]
+            ended, diverged, recovering = I[r, _END] != 0, I[r, _DIV] != 0, I[r, _REC] != 0
+            v_o, D_o = v + d_v[k, r], D + d_D[k, r]
             # ---- controller.step
             interval = t - t_prev
             e = v_o - v_d
@@ -246,61 +272,64 @@ def _kernel(
                 if emergency:
                     F_target = -M * emergency_decel if v_o > 0.0 else min(F, 0.0)
                     cmd = (F_target - F) / dt
-            u = cmd + d_u[r, k]
+            u = cmd + d_u[k, r]
             # ---- the loop's record of this step
             h = D - tau_d * v
-            if h < mh:
-                mh = h
+            if h < S[r, _MH]:
+                S[r, _MH] = h
             if h <= 0.0:
-                if nv == 0:
-                    fv = t
-                nv += 1
+                if I[r, _NV] == 0:
+                    S[r, _FV] = t
+                I[r, _NV] += 1
             z_ok = pidb and not (diverged or recovering) and not math.isnan(zc)
-            if z_ok and not abs(zc) <= mz:
-                mz = abs(zc)
+            if z_ok and not abs(zc) <= S[r, _MZ]:
+                S[r, _MZ] = abs(zc)
             if record:
                 rec_v[r, k] = v
                 rec_D[r, k] = D
                 rec_z[r, k] = zc if z_ok else math.nan
+            why = -1
             if ended:
                 why = 1
-                break
-            if pidb and diverged:
+            elif pidb and diverged:
                 why = 2
-                break
-            if k >= n_steps:
-                break
-            # ---- step_follower (RK4, u held over dt)
-            k1v = (F - f0 - f1 * v - f2 * v * v) / M
-            vb = v + h2 * k1v
-            Fh = F + h2 * u
-            k2v = (Fh - f0 - f1 * vb - f2 * vb * vb) / M
-            vc = v + h2 * k2v
-            k3v = (Fh - f0 - f1 * vc - f2 * vc * vc) / M
-            vd = v + dt * k3v
-            Fd = F + dt * u
-            k4v = (Fd - f0 - f1 * vd - f2 * vd * vd) / M
-            x1 = x_f + dt / 6.0 * (v + 2 * vb + 2 * vc + vd)
-            v1 = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-            F1 = F + dt * u
-            if v1 < 0.0:
-                v1 = 0.0
-            if not (math.isfinite(v1) and math.isfinite(x1) and math.isfinite(F1)):
-                why = 3
-                break
+            elif k >= n_steps:
+                why = 0
+            else:
+                # ---- step_follower (RK4, u held over dt)
+                k1v = (F - f0 - f1 * v - f2 * v * v) / M
+                vb = v + h2 * k1v
+                Fh = F + h2 * u
+                k2v = (Fh - f0 - f1 * vb - f2 * vb * vb) / M
+                vc = v + h2 * k2v
+                k3v = (Fh - f0 - f1 * vc - f2 * vc * vc) / M
+                vd = v + dt * k3v
+                Fd = F + dt * u
+                k4v = (Fd - f0 - f1 * vd - f2 * vd * vd) / M
+                x1 = x_f + dt / 6.0 * (v + 2 * vb + 2 * vc + vd)
+                v1 = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+                F1 = F + dt * u
+                if v1 < 0.0:
+                    v1 = 0.0
+                if not (math.isfinite(v1) and math.isfinite(x1) and math.isfinite(F1)):
+                    why = 3
+            if why >= 0:  # this lane's run ends at step k
+                steps[r], reason[r], min_h[r] = k, why, S[r, _MH]
+                viol[r], first_viol[r], max_z[r] = I[r, _NV], S[r, _FV], S[r, _MZ]
+                continue
             # ---- world.step and observe
-            k += 1
-            x_f, v, F = x1, v1, F1
-            a = (F - (f0 + f1 * v + f2 * v * v)) / M
-            D = x_l[k] - x_f
-            if D <= 0.0:
-                ended = True
-        steps[r] = k
-        reason[r] = why
-        min_h[r] = mh
-        viol[r] = nv
-        first_viol[r] = fv
-        max_z[r] = mz
+            D1 = x_l[k + 1] - x1
+            S[r, _X], S[r, _V], S[r, _F], S[r, _D] = x1, v1, F1, D1
+            S[r, _A] = (F1 - (f0 + f1 * v1 + f2 * v1 * v1)) / M
+            S[r, _IE], S[r, _TP], S[r, _EP] = ie, t_prev, e_prev
+            S[r, _HC], S[r, _HD], S[r, _Y], S[r, _ZC] = hc, hdot_c, y, zc
+            I[r, _END] = 1 if D1 <= 0.0 else 0
+            I[r, _DIV], I[r, _REC] = 1 if diverged else 0, 1 if recovering else 0
+            live[j] = r
+            j += 1
+        n_live = j
+        if n_live == 0:
+            break
 
 
 _COMPILED: dict[str, Callable[..., None]] = {}
@@ -317,15 +346,15 @@ def _compiled_kernel(use_numba: bool | None) -> tuple[Callable[..., None], bool]
             if use_numba:
                 raise ConfigError("numba is not installed: pip install numba") from None
             return _kernel, False
-        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+        opts = dict(cache=True, nogil=True, error_model="numpy")
+        jit = numba.njit(**opts)
         g = globals()
         rb_rhs = jit(_rb_rhs)
         g_backup = (g["_rb_rhs"], g["_reciprocal_barrier"])
         try:  # the jitted functions resolve their callees from module globals at compile time
             g["_rb_rhs"] = rb_rhs
             g["_reciprocal_barrier"] = jit(_reciprocal_barrier)
-            _COMPILED["numba"] = jit(_kernel)
-            _COMPILED["numba"].compile(_SIGNATURE)
+            _COMPILED["numba"] = numba.njit(_SIGNATURE, **opts)(_kernel)
         finally:
             g["_rb_rhs"], g["_reciprocal_barrier"] = g_backup
     return _COMPILED["numba"], True
@@ -396,28 +425,37 @@ def simulate_batch(
     min_h, first_viol, max_z = (np.zeros(ns) for _ in range(3))
     shape = (ns, n + 1) if record else (0, 0)
     rec = tuple(np.full(shape, np.nan) for _ in range(3))
-    zeros = np.zeros((min(chunk, ns), n + 1))
-    for lo in range(0, ns, chunk):
-        hi = min(ns, lo + chunk)
-        if cfg.disturbances:
-            from bas_acc.disturbances import realize
+    zeros = np.zeros((n + 1, min(chunk, ns)))
 
-            d = realize(cfg.disturbances, t, seeds[lo:hi], dt=dt)
-            d_u, d_D, d_v = (np.ascontiguousarray(d[k]) for k in ("actuator", "sensor_D",
-                                                                  "sensor_v"))  # fmt: skip
-        else:
-            d_u = d_D = d_v = zeros[: hi - lo]
-        sl = slice(lo, hi)
-        kernel(
-            pars["pidb"], pars["gains"], pars["v_d"], pars["tau_d"], pars["gamma"],
-            pars["beta0"], pars["computed"], pars["compensate"], pars["emergency_decel"],
-            pars["M"], pars["f0"], pars["f1"], pars["f2"], dt, n, float(cfg.initial[1]),
-            x_l, v_l, d_u, d_D, d_v, steps[sl], reason[sl], min_h[sl], viol[sl],
-            first_viol[sl], max_z[sl], record,
-            *(a[sl] if record else a for a in rec),
-        )  # fmt: skip
-        if progress is not None:
-            progress(hi)
+    def disturbances(lo: int, hi: int) -> tuple[NDArray[np.float64], ...]:
+        """The chunk's realizations, time-major (n + 1, lanes)."""
+        if not cfg.disturbances:
+            return (np.ascontiguousarray(zeros[:, : hi - lo]),) * 3
+        from bas_acc.disturbances import realize
+
+        d = realize(cfg.disturbances, t, seeds[lo:hi], dt=dt)
+        return tuple(np.ascontiguousarray(d[k].T) for k in ("actuator", "sensor_D", "sensor_v"))
+
+    bounds = [(lo, min(ns, lo + chunk)) for lo in range(0, ns, chunk)]
+    # the compiled kernel releases the GIL: the next chunk is realized meanwhile
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        ahead = pool.submit(disturbances, *bounds[0])
+        for i, (lo, hi) in enumerate(bounds):
+            d_u, d_D, d_v = ahead.result()
+            if i + 1 < len(bounds):
+                ahead = pool.submit(disturbances, *bounds[i + 1])
+            sl = slice(lo, hi)
+            kernel(
+                pars["pidb"], pars["gains"], pars["v_d"], pars["tau_d"], pars["gamma"],
+                pars["beta0"], pars["computed"], pars["compensate"], pars["emergency_decel"],
+                pars["M"], pars["f0"], pars["f1"], pars["f2"], dt, n, float(cfg.initial[1]),
+                x_l, v_l, d_u, d_D, d_v, steps[sl], reason[sl], min_h[sl], viol[sl],
+                first_viol[sl], max_z[sl], record,
+                *(a[sl] if record else a for a in rec),
+            )  # fmt: skip
+            del d_u, d_D, d_v
+            if progress is not None:
+                progress(hi)
     return BatchResult(
         seeds=seeds, steps=steps, reason=reason, min_h=min_h, violation_steps=viol,
         first_violation_t=first_viol, max_abs_z=max_z, wall_s=time.perf_counter() - wall0,
