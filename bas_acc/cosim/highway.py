@@ -280,6 +280,7 @@ class HighwayWorld:
         self._crashed: set[int] = set()
         self._seg: tuple[str, float, float, float, float, float] | None = None
         self._mirrored: str | None = None
+        self.lanes: int | None = None  # known after reset
 
     # ------------------------------------------------------------------ building
 
@@ -331,6 +332,14 @@ class HighwayWorld:
         cfg.write(path, encoding="UTF-8", xml_declaration=True)
         return path
 
+    @property
+    def files(self) -> tuple[Path, ...]:
+        """The shipped SUMO files this world runs on (to attach to a log)."""
+        lanes = getattr(self, "lanes", None) or self.settings.env_config.get("lanes_count", 4)
+        names = ("highway_env.sumocfg", "highway_env.rou.xml", f"lanes_{lanes}.net.xml",
+                 "highway_env.nod.xml", "highway_env.edg.xml", "generate.sh")  # fmt: skip
+        return tuple(HIGHWAY_SUMO_ROOT / n for n in names)
+
     # ------------------------------------------------------------------ lifecycle
 
     def reset(self, *, seed: int | None = None) -> WorldSnapshot:
@@ -353,7 +362,9 @@ class HighwayWorld:
         old = u.controlled_vehicles[0]
         lane = road.network.get_lane(old.lane_index)
         self._check_road(lane, old.lane_index)
-        lanes = len(road.network.graph[old.lane_index[0]][old.lane_index[1]])
+        self.lanes = lanes = len(road.network.graph[old.lane_index[0]][old.lane_index[1]])
+        if lanes > MAX_LANES:
+            raise ConfigError(f"lanes_count must be an integer in [1, {MAX_LANES}], got {lanes}")
         slaved = _slaved_vehicle_class()(
             road, old.position.copy(), 0.0, float(old.speed),
             target_lane_index=old.lane_index, target_speed=float(old.speed),

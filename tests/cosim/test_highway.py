@@ -278,3 +278,33 @@ def test_config_round_trip():
     assert cfg.env_config["vehicles_count"] == 25
     assert HighwayConfig.from_mapping(cfg.to_dict()) == cfg
     assert math.isclose(1 / (cfg.simulation_frequency * 0.01), cfg.steps_per_highway_step(0.01))
+
+
+def test_run_world_highway_writes_a_log_with_the_same_topics(tmp_path):
+    from bas_acc.analysis.summary import summarize
+    from bas_acc.cosim.run import resolve_run_config, run
+    from bas_acc.log import read_log
+
+    cfg = resolve_run_config(
+        world="highway", duration=3.0, highway=OPTIONS, out=str(tmp_path / "h.mcap")
+    )
+    out = run(cfg)
+    assert out.result.reason == "duration"
+    summary = summarize(read_log(out.path))
+    for topic in ("/ego/state", "/lead/state", "/acc/gap", "/acc/bas", "/acc/control"):
+        assert summary["topics"][topic] == out.result.steps + 1
+    assert summary["collisions"] == 0 and summary["min_h_m"] > 0
+
+
+def test_files_are_the_shipped_network_of_the_lane_count():
+    with HighwayWorld({**OPTIONS, "lanes_count": 3}) as world:
+        world.reset(seed=1)
+        assert world.lanes == 3 and world.sumo_lane in (0, 1, 2)
+        assert all(f.is_file() for f in world.files)
+        assert world.files[2].name == "lanes_3.net.xml"
+        import libsumo
+
+        hw_lane = world.env.unwrapped.controlled_vehicles[0].lane_index[2]
+        assert libsumo.vehicle.getLaneIndex("ego") == 3 - 1 - hw_lane  # SUMO counts from the right
+        lead = world.observe().lead
+        assert lead is not None and libsumo.vehicle.getLaneIndex(lead.id) == 3 - 1 - hw_lane
