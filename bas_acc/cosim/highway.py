@@ -73,7 +73,7 @@ MAX_LANES = 6
 _ROAD_LENGTH = 10_000.0  # [m] highway-env's straight_road_network default, and the SUMO edge
 _LANE_WIDTH = 4.0  # [m] highway-env's StraightLane.DEFAULT_WIDTH
 _EGO_TYPES = {"sumo-acc": "ego_acc", "idm": "ego_idm"}
-_OWN_KEYS = ("env", "simulation_frequency", "initial_time_headway")
+_OWN_KEYS = ("env", "simulation_frequency", "initial_time_headway", "fast_neighbours")
 _REFUSED_KEYS = {
     "policy_frequency": "the world steps highway-env's road at simulation_frequency itself",
     "controlled_vehicles": "the world slaves exactly one highway-env ego to the SUMO follower",
@@ -96,6 +96,7 @@ class HighwayConfig:
     env: str = "highway-v0"
     simulation_frequency: float = 10.0  # [Hz]
     initial_time_headway: float | None = 2.5  # [s]
+    fast_neighbours: bool = True
     env_config: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -105,6 +106,10 @@ class HighwayConfig:
         object.__setattr__(self, "simulation_frequency", float(self.simulation_frequency))
         if self.initial_time_headway is not None:
             check_positive("initial_time_headway", self.initial_time_headway)
+        if not isinstance(self.fast_neighbours, bool):
+            raise ConfigError(
+                f"fast_neighbours must be true or false, got {self.fast_neighbours!r}"
+            )
         conf = {"vehicles_count": 25, **dict(self.env_config)}
         for key, why in _REFUSED_KEYS.items():
             if key in conf:
@@ -134,6 +139,7 @@ class HighwayConfig:
             "env": self.env,
             "simulation_frequency": self.simulation_frequency,
             "initial_time_headway": self.initial_time_headway,
+            "fast_neighbours": self.fast_neighbours,
         }
         out.update(self.env_config)
         return out
@@ -173,6 +179,60 @@ def _slaved_vehicle_class() -> type:
             self.on_state_update()
 
     return SlavedVehicle
+
+
+def _use_fast_neighbours(road: Any) -> bool:
+    """Give ``road`` a vectorized ``neighbour_vehicles`` if its lanes allow one (else False).
+
+    For highway-env's axis-aligned straight lanes (direction exactly (1, 0)) its
+    ``local_coordinates`` are plain differences, so the vectorized search below does
+    the same float operations and the same tie-breaks (front: last of equal ``s``,
+    rear: first) as ``Road.neighbour_vehicles``: results are identical, and it is
+    about 40 % of highway-env's step time for 25 vehicles. No objects, no connected
+    lanes; otherwise highway-env's own method stays.
+    """
+    import numpy as np
+    from highway_env.road.lane import StraightLane
+
+    net = road.network
+    lanes = [ln for tos in net.graph.values() for ls in tos.values() for ln in ls]
+    if (
+        road.objects
+        or road.neighbour_vehicles_connected_lanes
+        or not all(
+            type(ln) is StraightLane and ln.direction[0] == 1.0 and ln.direction[1] == 0.0
+            for ln in lanes
+        )
+    ):
+        return False
+
+    def neighbour_vehicles(vehicle: Any, lane_index: Any = None) -> tuple[Any, Any]:
+        lane_index = lane_index or vehicle.lane_index
+        if not lane_index:
+            return None, None
+        lane = net.get_lane(lane_index)
+        vehicles = road.vehicles
+        p = np.array([v.position for v in vehicles])
+        s = float(vehicle.position[0] - lane.start[0])
+        s_v = p[:, 0] - lane.start[0]
+        on = np.abs(p[:, 1] - lane.start[1]) <= lane.width / 2 + 1
+        on &= (-lane.VEHICLE_LENGTH <= s_v) & (s_v < lane.length + lane.VEHICLE_LENGTH)
+        for i, v in enumerate(vehicles):
+            if v is vehicle:
+                on[i] = False
+        ahead = np.flatnonzero(on & (s <= s_v))
+        behind = np.flatnonzero(on & (s_v < s))
+        front = rear = None
+        if ahead.size:
+            a = s_v[ahead]
+            front = vehicles[ahead[np.flatnonzero(a == a.min())[-1]]]
+        if behind.size:
+            b = s_v[behind]
+            rear = vehicles[behind[np.flatnonzero(b == b.max())[0]]]
+        return front, rear
+
+    road.neighbour_vehicles = neighbour_vehicles
+    return True
 
 
 class _MirroringSumoWorld(SumoWorld):
@@ -359,6 +419,7 @@ class HighwayWorld:
         self.env.reset(seed=seed)
         u = self.env.unwrapped
         road = u.road
+        self.fast_neighbours = self.settings.fast_neighbours and _use_fast_neighbours(road)
         old = u.controlled_vehicles[0]
         lane = road.network.get_lane(old.lane_index)
         self._check_road(lane, old.lane_index)

@@ -308,3 +308,29 @@ def test_files_are_the_shipped_network_of_the_lane_count():
         assert libsumo.vehicle.getLaneIndex("ego") == 3 - 1 - hw_lane  # SUMO counts from the right
         lead = world.observe().lead
         assert lead is not None and libsumo.vehicle.getLaneIndex(lead.id) == 3 - 1 - hw_lane
+
+
+def test_fast_neighbours_gives_highway_env_trajectories_bit_for_bit():
+    import gymnasium as gym
+    import numpy as np
+
+    from bas_acc.cosim.highway import _use_fast_neighbours
+
+    def trajectory(fast: bool) -> np.ndarray:
+        conf = {"vehicles_count": 25, "simulation_frequency": 10, "policy_frequency": 10}
+        env = gym.make("highway-v0", render_mode=None, config=conf)
+        env.reset(seed=SEED)
+        road = env.unwrapped.road
+        if fast:
+            assert _use_fast_neighbours(road)
+        rows = []
+        for _ in range(200):  # 20 s, with lane changes
+            road.act()
+            road.step(0.1)
+            rows.append([[*v.position, v.speed, v.heading] for v in road.vehicles])
+        env.close()
+        return np.array(rows)
+
+    a, b = trajectory(False), trajectory(True)
+    assert np.array_equal(a, b)
+    assert np.ptp(a[:, :, 1], axis=0).max() > 3.0  # some vehicle changed lanes (y moved > 3 m)
