@@ -1,24 +1,29 @@
 """A local pool of worker processes, one run at a time in each (libsumo: one simulation each).
 
-Workers are started with the ``spawn`` method (never ``fork`` after libsumo
-loaded), import the run machinery once and are reused for run after run. The
-parent gives each worker one task at a time over its own pipe, so it always
+Workers are fresh interpreters (``python -m bas_acc.batch.worker``: like the
+``spawn`` start method, never ``fork`` after libsumo loaded, but independent of
+the caller's ``__main__``, so a script without an ``if __name__ == "__main__"``
+guard, or a notebook, works). Each imports the run machinery once and is reused
+for run after run. The parent gives each worker one task at a time over its own
+socket, so it always
 knows which run a worker holds: a worker that dies (a SUMO segfault) fails
 exactly that run, and one stuck past its hard limit (a hang inside SUMO, where
 the run's own timeout cannot fire) is killed and replaced; the other runs go
-on. Workers exit when the parent's end of the pipe closes, and on Linux also
+on. Workers exit when the parent's end of the socket closes, and on Linux also
 receive SIGKILL when the parent dies.
 """
 
 from __future__ import annotations
 
 import collections
-import multiprocessing
 import multiprocessing.connection as mpc
 import os
-import signal
+import socket
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import Any
 
 from bas_acc.batch.execute import RunTask, failed_row
@@ -33,43 +38,26 @@ def hard_limit_s(timeout_s: float | None) -> float | None:
     return None if timeout_s is None else 2.0 * timeout_s + 10.0
 
 
-def _die_with_parent() -> None:
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # not Linux: the closed pipe still ends the worker
-        pass
-
-
-def _worker_main(conn: mpc.Connection) -> None:
-    """Body of a worker: receive tasks, send back rows, until the pipe closes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    _die_with_parent()
-    from bas_acc.batch.execute import execute_task, warm
-
-    warm()
-    while True:
-        try:
-            task = conn.recv()
-        except (EOFError, OSError):
-            return
-        if task is None:
-            return
-        row = execute_task(task)
-        try:
-            conn.send(row)
-        except (BrokenPipeError, OSError):
-            return
+def _worker_env() -> dict[str, str]:
+    """The environment for a worker: ours, with the folder holding bas_acc first on PYTHONPATH."""
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    return env
 
 
 class _Worker:
-    def __init__(self, ctx: Any) -> None:
-        self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
-        self.proc.start()
+    def __init__(self) -> None:
+        parent, child = socket.socketpair()
+        fd = child.fileno()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "bas_acc.batch.worker", str(fd)],
+            pass_fds=(fd,),
+            stdin=subprocess.DEVNULL,
+            env=_worker_env(),
+        )
         child.close()
+        self.conn = mpc.Connection(parent.detach())
         self.task: RunTask | None = None
         self.started = 0.0
 
@@ -77,16 +65,25 @@ class _Worker:
         self.task, self.started = task, time.perf_counter()
         self.conn.send(task)
 
+    def exit_code(self) -> int | None:
+        try:
+            return self.proc.wait(2.0)
+        except subprocess.TimeoutExpired:
+            return None
+
     def kill(self) -> None:
-        if self.proc.is_alive():
+        if self.proc.poll() is None:
             self.proc.kill()
-        self.proc.join(5)
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:  # pragma: no cover - SIGKILL ignored
+            pass
         self.conn.close()
 
     def stop(self) -> None:
         try:
             self.conn.send(None)
-        except (BrokenPipeError, OSError):
+        except OSError:
             pass
 
 
@@ -104,24 +101,23 @@ def run_local(
     pending = collections.deque(tasks)
     if not pending:
         return
-    ctx = multiprocessing.get_context("spawn")
-    pool = [_Worker(ctx) for _ in range(max(1, min(workers, len(pending))))]
+    pool = [_Worker() for _ in range(max(1, min(workers, len(pending))))]
     try:
         while True:
             for i, w in enumerate(pool):
                 if w.task is None and pending:
                     try:
                         w.give(pending[0])
-                    except (BrokenPipeError, OSError):  # died before its first task
+                    except OSError:  # died before its first task
                         w.kill()
-                        pool[i] = _Worker(ctx)
+                        pool[i] = _Worker()
                         continue
                     pending.popleft()
             busy = [w for w in pool if w.task is not None]
             if not busy:
                 return
-            waitables: list[Any] = [w.conn for w in busy] + [w.proc.sentinel for w in busy]
-            ready = set(mpc.wait(waitables, timeout=_POLL_S))
+            # a worker that dies closes its socket: its connection becomes readable (EOF)
+            ready = set(mpc.wait([w.conn for w in busy], timeout=_POLL_S))
             now = time.perf_counter()
             for i, w in enumerate(pool):
                 task = w.task
@@ -138,9 +134,9 @@ def run_local(
                     on_row(row)
                     continue
                 elapsed = now - w.started
-                if w.conn in ready or w.proc.sentinel in ready:
+                if w.conn in ready:
+                    code = w.exit_code()
                     w.kill()
-                    code = w.proc.exitcode
                     why = f"signal {-code}" if code is not None and code < 0 else f"code {code}"
                     on_row(failed_row(task.id, "failed", f"worker process died ({why})", elapsed))
                 elif hard_limit is not None and elapsed > hard_limit:
@@ -149,13 +145,16 @@ def run_local(
                     on_row(failed_row(task.id, "timeout", why, elapsed))
                 else:
                     continue
-                pool[i] = _Worker(ctx)
+                pool[i] = _Worker()
     finally:
         for w in pool:
             w.stop()
         deadline = time.perf_counter() + 2.0
         for w in pool:
-            w.proc.join(max(0.0, deadline - time.perf_counter()))
+            try:
+                w.proc.wait(max(0.0, deadline - time.perf_counter()))
+            except subprocess.TimeoutExpired:
+                pass
             w.kill()
 
 
