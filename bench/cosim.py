@@ -136,15 +136,22 @@ def highway_run(
     return cosim_run(record, folder, world="highway", duration=seconds, highway=highway)
 
 
-def highway_env_alone(seconds: float, frequency: float) -> float:
-    """ms per highway-env step of ``road.act`` + ``road.step`` alone (25 vehicles)."""
+def highway_env_alone(seconds: float, frequency: float, fast: bool) -> float:
+    """ms per highway-env step of ``road.act`` + ``road.step`` alone (25 vehicles).
+
+    ``fast``: with the highway world's vectorized ``neighbour_vehicles`` (same results).
+    """
     import gymnasium as gym
     import highway_env  # noqa: F401
+
+    from bas_acc.cosim.highway import _use_fast_neighbours
 
     conf = {"vehicles_count": 25, "simulation_frequency": frequency, "policy_frequency": frequency}
     env = gym.make("highway-v0", render_mode=None, config=conf)
     env.reset(seed=0)
     road = env.unwrapped.road
+    if fast:
+        _use_fast_neighbours(road)
     n = int(round(seconds * frequency))
     t0 = time.perf_counter()
     for _ in range(n):
@@ -185,12 +192,15 @@ def main() -> None:
             f"(min of {a.repeats}; TraCI {a.traci_seconds:g} s)"
         )
         head = ("scenario", "(1) bare", "(1b) PIDB", "(2) cosim", "(3) +log", "(4) TraCI",
-                "(2)/(1)", "RTF (3)", "(4)/(3)")  # fmt: skip
-        print(("{:<9}" + "{:>11}" * 8).format(*head))
+                "(2)/(1)", "(2)/(1b)", "RTF (3)", "(4)/(3)", "(4)/(1b)")  # fmt: skip
+        print(("{:<9}" + "{:>10}" * 10).format(*head))
         for name, _, bare, minimal, nolog, _, log, log_rtf, tr in rows:
+            ratios = (nolog / bare, nolog / minimal)
             print(
-                ("{:<9}" + "{:>11.1f}" * 5 + "{:>10.2f}x" + "{:>10.0f}x" + "{:>10.1f}x").format(
-                    name, bare, minimal, nolog, log, tr, nolog / bare, log_rtf, tr / log
+                (
+                    "{:<9}" + "{:>10.1f}" * 5 + "{:>9.2f}x" * 2 + "{:>9.0f}x" + "{:>9.1f}x" * 2
+                ).format(
+                    name, bare, minimal, nolog, log, tr, *ratios, log_rtf, tr / log, tr / minimal
                 )
             )
         print("targets: (2)/(1) <= 2, RTF (3) >= 300x on paper, (4)/(3) >= 30x")
@@ -199,26 +209,21 @@ def main() -> None:
             f"\nhighway world: highway-v0, 25 vehicles, PIDB K2, "
             f"{a.highway_seconds:g} s, SUMO 100 Hz"
         )
-        print(("{:<14}" + "{:>13}" * 4 + "{:>24}").format(
+        print(("{:<14}" + "{:>13}" * 4 + "{:>30}").format(
             "highway-env", "µs/step", "RTF", "µs/step+log", "RTF +log", "env alone"))  # fmt: skip
         for freq in (10.0, 20.0):
             us, rtf = highway_run(False, folder, a.highway_seconds, freq)
             us_log, rtf_log = highway_run(True, folder, a.highway_seconds, freq)
-            alone = highway_env_alone(min(a.highway_seconds, 20.0), freq)
-            share = alone * 1e3 * freq * DT  # µs of highway-env per control step
-            print(
-                (
-                    "{:<14}" + "{:>13.0f}" + "{:>12.1f}x" + "{:>13.0f}" + "{:>12.1f}x" + "{:>24}"
-                ).format(
-                    f"{freq:g} Hz",
-                    us,
-                    rtf,
-                    us_log,
-                    rtf_log,
-                    f"{alone:.2f} ms ({share:.0f} µs/step)",
-                )
-            )
-        print("target: highway RTF >= 10x; 'env alone' = road.act + road.step per highway-env step")
+            alone = [
+                highway_env_alone(min(a.highway_seconds, 20.0), freq, f) for f in (False, True)
+            ]
+            share = alone[1] * 1e3 * freq * DT  # µs of highway-env per control step
+            cells = (f"{freq:g} Hz", us, rtf, us_log, rtf_log,
+                     f"{alone[0]:.1f} / {alone[1]:.1f} ms ({share:.0f} µs/step)")  # fmt: skip
+            fmt = "{:<14}" + "{:>13.0f}" + "{:>12.1f}x" + "{:>13.0f}" + "{:>12.1f}x" + "{:>30}"
+            print(fmt.format(*cells))
+        print("target: highway RTF >= 10x; 'env alone': road.act + road.step per highway-env")
+        print("step, with highway-env's neighbour search / the world's vectorized one (identical)")
 
 
 if __name__ == "__main__":
