@@ -42,7 +42,10 @@ batch_app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
-    help="Run a batch spec (grid or samples) on a process pool or a Dask cluster; report on it.",
+    help="Run a batch spec (grid or samples) on a process pool or a Dask cluster; report on it.\n\n"
+    "bas-acc batch SPEC.toml [--workers N | --scheduler ADDRESS] [--resume] [-o DIR]"
+    " (the same as `batch run SPEC.toml ...`)\n\n"
+    "bas-acc batch report RESULTS [--json]",
 )
 
 

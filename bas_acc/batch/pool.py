@@ -27,10 +27,12 @@ from pathlib import Path
 from typing import Any
 
 from bas_acc.batch.execute import RunTask, failed_row
+from bas_acc.errors import WorldFatalError
 
 __all__ = ["run_local", "hard_limit_s", "default_workers"]
 
 _POLL_S = 0.25  # [s] how often the parent looks at hard limits
+_READY = "ready"  # a worker's first message: imports done, hard-limit clocks may start
 
 
 def hard_limit_s(timeout_s: float | None) -> float | None:
@@ -58,6 +60,7 @@ class _Worker:
         )
         child.close()
         self.conn = mpc.Connection(parent.detach())
+        self.ready = False  # set when the worker has imported what a run needs
         self.task: RunTask | None = None
         self.started = 0.0
 
@@ -102,44 +105,50 @@ def run_local(
     if not pending:
         return
     pool = [_Worker() for _ in range(max(1, min(workers, len(pending))))]
+    start_failures = 0
     try:
         while True:
-            for i, w in enumerate(pool):
-                if w.task is None and pending:
-                    try:
-                        w.give(pending[0])
-                    except OSError:  # died before its first task
-                        w.kill()
-                        pool[i] = _Worker()
-                        continue
-                    pending.popleft()
+            for w in pool:
+                if w.ready and w.task is None and pending:
+                    w.give(pending.popleft())
             busy = [w for w in pool if w.task is not None]
-            if not busy:
+            if not busy and not pending:
                 return
             # a worker that dies closes its socket: its connection becomes readable (EOF)
-            ready = set(mpc.wait([w.conn for w in busy], timeout=_POLL_S))
+            waiting = [w.conn for w in pool if w.task is not None or not w.ready]
+            readable = set(mpc.wait(waiting, timeout=_POLL_S))
             now = time.perf_counter()
             for i, w in enumerate(pool):
-                task = w.task
-                if task is None:
-                    continue
-                row = None
-                if w.conn in ready:
+                message: Any = None
+                if w.conn in readable:
                     try:
-                        row = w.conn.recv()
+                        message = w.conn.recv()
                     except (EOFError, OSError):
-                        row = None
-                if row is not None:
+                        message = None
+                if message == _READY:
+                    w.ready = True
+                    continue
+                task = w.task
+                if message is not None and task is not None:
                     w.task = None
-                    on_row(row)
+                    on_row(message)
                     continue
                 elapsed = now - w.started
-                if w.conn in ready:
+                if w.conn in readable:  # EOF: the worker died
                     code = w.exit_code()
                     w.kill()
                     why = f"signal {-code}" if code is not None and code < 0 else f"code {code}"
-                    on_row(failed_row(task.id, "failed", f"worker process died ({why})", elapsed))
-                elif hard_limit is not None and elapsed > hard_limit:
+                    if task is None:
+                        start_failures += 1
+                        if start_failures >= 3:
+                            raise WorldFatalError(
+                                f"batch worker processes fail to start ({why}); "
+                                "their error is on stderr"
+                            )
+                    else:
+                        on_row(failed_row(task.id, "failed", f"worker process died ({why})",
+                                          elapsed))  # fmt: skip
+                elif task is not None and hard_limit is not None and elapsed > hard_limit:
                     w.kill()
                     why = f"killed after {elapsed:.0f} s (hard limit)"
                     on_row(failed_row(task.id, "timeout", why, elapsed))

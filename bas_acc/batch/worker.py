@@ -32,6 +32,7 @@ def worker_main(fd: int) -> None:
     from bas_acc.batch.execute import execute_task, warm
 
     warm()
+    conn.send("ready")
     while True:
         try:
             task = conn.recv()
