@@ -42,6 +42,7 @@ highway_env and gymnasium are imported when the world is built, not by
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import shutil
@@ -86,7 +87,7 @@ class HighwayConfig:
 
     ``env_config`` is passed to ``gymnasium.make(env, config=...)``; its keys must be
     keys of the env's ``default_config()`` (checked when the world is built).
-    Defaults on top of highway-env's: ``vehicles_count = 25``.
+    Default on top of highway-env's: ``vehicles_count = 25`` (where the env has it).
     ``initial_time_headway`` [s]: at reset, if ego's gap to the vehicle ahead in its
     lane is below ``initial_time_headway · v_ego``, ego is moved back to that gap
     (highway-v0 creates ego first, behind all traffic, ~20 m from the next car);
@@ -110,7 +111,7 @@ class HighwayConfig:
             raise ConfigError(
                 f"fast_neighbours must be true or false, got {self.fast_neighbours!r}"
             )
-        conf = {"vehicles_count": 25, **dict(self.env_config)}
+        conf = dict(self.env_config)
         for key, why in _REFUSED_KEYS.items():
             if key in conf:
                 raise ConfigError(f"highway option {key!r} is not settable: {why}")
@@ -361,9 +362,14 @@ class HighwayWorld:
         defaults = cls.default_config() if hasattr(cls, "default_config") else {}
         unknown = sorted(set(s.env_config) - set(defaults))
         if unknown:
+            allowed = sorted(set(defaults) - set(_REFUSED_KEYS) - set(_OWN_KEYS))
             raise ConfigError(
                 f"unknown highway option {unknown[0]!r} for {s.env}; allowed: "
-                f"{', '.join(sorted(set(defaults) - set(_REFUSED_KEYS)) + list(_OWN_KEYS))}"
+                f"{', '.join(list(_OWN_KEYS) + allowed)}"
+            )
+        if "vehicles_count" in defaults and "vehicles_count" not in s.env_config:
+            s = self.settings = dataclasses.replace(
+                s, env_config={**s.env_config, "vehicles_count": 25}
             )
         config = dict(s.env_config)
         config["simulation_frequency"] = s.simulation_frequency

@@ -276,6 +276,7 @@ def test_bad_options_fail_before_any_simulation(options, message):
 def test_config_round_trip():
     cfg = HighwayConfig.from_mapping(OPTIONS)
     assert cfg.env_config["vehicles_count"] == 25
+    assert HighwayWorld({}).settings.env_config["vehicles_count"] == 25  # the default
     assert HighwayConfig.from_mapping(cfg.to_dict()) == cfg
     assert math.isclose(1 / (cfg.simulation_frequency * 0.01), cfg.steps_per_highway_step(0.01))
 
