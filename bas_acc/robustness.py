@@ -439,63 +439,86 @@ def write_json(result: SweepResult, path: str | Path) -> Path:
 
 
 def plot_sweep(result: SweepResult, path: str | Path, *, title: str | None = None) -> Path:
-    """Max |z| and min h against ‖d‖∞ (log x), one curve per (controller, hold).
+    """Plot max |z| and min h against ‖d‖∞ (log x), one curve per (controller, hold).
 
-    Zero amplitudes are left out (log axis); a point whose barrier state
-    diverged for some seed is drawn as ×, at the top of the max |z| panel.
+    Colour is the controller, line style the hold. Zero amplitudes are left out
+    (log axis). Where the barrier state diverged for some seed (the run ended
+    there) the point is a × on the min h curve and in a row per hold at the top
+    of the max |z| panel, whose curves show only bounded points.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.transforms import blended_transform_factory
 
     cfg = result.config
-    fig, (ax_z, ax_h) = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig, (ax_z, ax_h) = plt.subplots(1, 2, figsize=(12, 5.4))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = ["-", "--", ":", "-."]
-    zmax = max((r.max_abs_z for r in result.rows if r.max_abs_z), default=1.0)
-    top = 10 ** math.ceil(math.log10(zmax * 3)) if zmax > 0 else 1.0
+    bounded = [r.max_abs_z for r in result.rows if r.max_abs_z and not r.diverged]
+    zmax = max(bounded, default=1.0)
+    top = 10 ** math.ceil(math.log10(zmax * 3))
+    any_div = False
     for ci, c in enumerate(cfg.controllers):
         color = colors[ci % len(colors)]
         for hi, hold in enumerate(cfg.holds):
             hs = cfg.hold_s(hold)
-            rows = sorted((r for r in result.rows if r.controller == c.label and r.hold_s == hs
-                           and r.amplitude > 0), key=lambda r: r.amplitude)  # fmt: skip
+            rows = sorted(
+                (r for r in result.rows
+                 if r.controller == c.label and r.hold_s == hs and r.amplitude > 0),
+                key=lambda r: r.amplitude,
+            )  # fmt: skip
             if not rows:
                 continue
-            label = f"{c.label}, hold {hs:g} s" if len(cfg.holds) > 1 else c.label
             ls = styles[hi % len(styles)]
             a = np.array([r.amplitude for r in rows])
             h = np.array([np.nan if r.min_h_m is None else r.min_h_m for r in rows])
-            ax_h.plot(a, h, ls, color=color, marker="o", ms=4, label=label)
+            div = np.array([r.diverged > 0 for r in rows])
+            ax_h.plot(a, h, ls, color=color, marker="o", ms=3.5)
             z = np.array([np.nan if (r.max_abs_z is None or r.diverged) else r.max_abs_z
                           for r in rows])  # fmt: skip
             if np.isfinite(z).any():
-                ax_z.plot(a, z, ls, color=color, marker="o", ms=4, label=label)
-            div = np.array([r.diverged > 0 for r in rows])
+                ax_z.plot(a, z, ls, color=color, marker="o", ms=3.5)
             if div.any():
-                ax_z.plot(a[div], np.full(div.sum(), top), "x", color=color, ms=9, mew=2,
-                          label=f"{label}: z diverged")  # fmt: skip
+                any_div = True
+                ax_h.plot(a[div], h[div], "x", color=color, ms=9, mew=2)
+                jitter = 1.0 + 0.04 * (ci - (len(cfg.controllers) - 1) / 2)
+                ax_z.plot(a[div] * jitter, np.full(div.sum(), top * 3.0**hi), "x", color=color,
+                          ms=8, mew=2)  # fmt: skip
+    if any_div:
+        tr = blended_transform_factory(ax_z.transAxes, ax_z.transData)
+        for hi, hold in enumerate(cfg.holds):
+            ax_z.text(0.01, top * 3.0**hi, f"diverged, hold {cfg.hold_s(hold):g} s", fontsize=7,
+                      va="center", transform=tr)  # fmt: skip
     unit = "" if cfg.unit == "1" else f" / ({cfg.unit.replace('*', '·')})"
     xlabel = f"‖d‖∞ on {cfg.channel.value}{unit}"
     ax_z.set(xscale="log", yscale="log", xlabel=xlabel, ylabel="max |z| over seeds",
-             title="barrier state (× = diverged for some seed)")  # fmt: skip
+             title="barrier state z (bounded points; × = diverged for some seed)")  # fmt: skip
     ax_h.axhline(0.0, color="k", lw=0.8)
     ax_h.set(xscale="log", xlabel=xlabel, ylabel="min h = D − τ·v over seeds [m]",
-             title="safety function")  # fmt: skip
+             title="safety function (h ≤ 0: violation)")  # fmt: skip
     ax_h.set_yscale("symlog", linthresh=0.1)
     for ax in (ax_z, ax_h):
         ax.grid(True, which="both", alpha=0.3)
-    ax_h.legend(fontsize=7, loc="lower left")
-    ax_z.legend(fontsize=7, loc="upper left")
+    handles = [Line2D([], [], color=colors[i % len(colors)], lw=2, label=c.label)
+               for i, c in enumerate(cfg.controllers)]  # fmt: skip
+    for i, hold in enumerate(cfg.holds):
+        ls = styles[i % len(styles)]
+        handles.append(Line2D([], [], color="k", ls=ls, label=f"hold {cfg.hold_s(hold):g} s"))
+    if any_div:
+        handles.append(Line2D([], [], color="k", marker="x", ls="", mew=2,
+                              label="z diverged (run ended)"))  # fmt: skip
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     base = cfg.base
     shape = cfg.template.split("(")[0]
     default = (
-        f"{base.world.value} · {base.scenario} · {len(cfg.seeds)} seeds · "
-        f"{shape} disturbance · dt {base.dt:g} s"
+        f"{base.world.value} · {base.scenario} · {len(cfg.seeds)} seeds per point · "
+        f"{shape} disturbance on {cfg.channel.value} · dt {base.dt:g} s · {base.duration:g} s"
     )
     fig.suptitle(title or default)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=120)
