@@ -127,6 +127,14 @@ class RunConfig:
         if isinstance(self.disturbances, str):
             set_(self, "disturbances", (self.disturbances,))
         set_(self, "disturbances", tuple(str(d) for d in self.disturbances))
+        if self.highway:
+            if self.world is not WorldKind.HIGHWAY:
+                raise ConfigError(
+                    f"highway options need world highway, got world='{self.world.value}'"
+                )
+            from bas_acc.cosim.highway import HighwayConfig  # light: no highway_env import
+
+            HighwayConfig.from_mapping(self.highway)
         if self.controller is ControllerKind.SUMO_ACC and self.world is WorldKind.ANALYTIC:
             raise ConfigError(
                 "controller sumo-acc needs world sumo or highway, got world='analytic'"

@@ -236,57 +236,6 @@ def _use_fast_neighbours(road: Any) -> bool:
     return True
 
 
-class _MirroringSumoWorld(SumoWorld):
-    """A :class:`SumoWorld` with one mirrored lead vehicle placed every step.
-
-    These are the only libsumo calls outside ``cosim/sumo.py`` (proposed as
-    ``SumoWorld.mirror_vehicle`` / ``remove_vehicle`` / ``remeasure``).
-    """
-
-    lead_type = "hw_vehicle"
-
-    def reset(self, *, seed: int | None = None) -> WorldSnapshot:
-        snap = super().reset(seed=seed)
-        raw = getattr(self._ls, "_libsumo", None)
-        v = self._ls.vehicle
-        self._move_to = getattr(raw, "vehicle_moveTo", v.moveTo)
-        self._mirrored: dict[str, float] = {}  # id -> length
-        return snap
-
-    def mirror_vehicle(self, vid: str, lane: int, x_front: float, v: float, length: float) -> None:
-        """Place ``vid`` so that after the next :meth:`step` it is where highway-env has it.
-
-        It is then on ``lane`` with its front bumper at ``x_front`` [m] and speed ``v``
-        [m/s]; it is added first if needed (``moveTo`` inserts it at once, without
-        SUMO's insertion checks).
-        """
-        lane_id = f"road_{lane}"
-        pos = x_front - v * self.dt  # SUMO's Euler step then advances it by v·dt
-        if vid not in self._mirrored:
-            veh = self._ls.vehicle
-            veh.add(vid, "r_road", self.lead_type, depart="now", departLane=str(lane),
-                    departPos="0", departSpeed=repr(max(v, 0.0)))  # fmt: skip
-            self._move_to(vid, lane_id, pos)  # inserts it now, without insertion checks
-            veh.setSpeedMode(vid, 0)
-            veh.setLaneChangeMode(vid, 0)
-            if abs(veh.getLength(vid) - length) > 1e-9:
-                veh.setLength(vid, length)
-            self._mirrored[vid] = length
-        else:
-            self._move_to(vid, lane_id, pos)
-        self._set_speed(vid, v)
-
-    def remove_vehicle(self, vid: str) -> None:
-        """Take a mirrored vehicle out of SUMO (immediately)."""
-        if self._mirrored.pop(vid, None) is not None:
-            self._ls.vehicle.remove(vid)
-
-    def remeasure(self) -> WorldSnapshot:
-        """Re-read the current snapshot (after placing vehicles without stepping)."""
-        self._snap = self._measure(None)
-        return self._snap
-
-
 class HighwayWorld:
     """highway-env traffic, SUMO follower and mirrored lead, stepped in lockstep.
 
@@ -334,7 +283,7 @@ class HighwayWorld:
         self.ego_model = EgoModel(ego_model)
         self.ego_type = ego_type
         self.env: Any = self._make_env()
-        self.sumo: _MirroringSumoWorld | None = None
+        self.sumo: SumoWorld | None = None
         self._tmp: Path | None = None
         self._n = 0
         self._labels: dict[int, str] = {}
@@ -450,7 +399,7 @@ class HighwayWorld:
             lanes, self.sumo_lane, float(ego.position[0]) + ego.LENGTH / 2, float(ego.speed),
             float(ego.LENGTH),
         )  # fmt: skip
-        self.sumo = _MirroringSumoWorld(
+        self.sumo = SumoWorld(
             cfg_path, dt=self.dt, seed=seed, ego_model=self.ego_model, ego_type=self.ego_type,
             leader_range=_ROAD_LENGTH, precheck=False,
         )  # fmt: skip

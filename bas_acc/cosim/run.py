@@ -110,9 +110,16 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
             ego_model="sumo" if ego_type else "external",
             ego_type=ego_type,
         )
-    from bas_acc.cosim.highway import HighwayWorld  # type: ignore[import-not-found]
+    from bas_acc.cosim.highway import HighwayWorld
 
-    return HighwayWorld(cfg)
+    ego_type = _SUMO_EGO_TYPES.get(cfg.controller)
+    return HighwayWorld(
+        cfg.highway,
+        dt=cfg.dt,
+        seed=cfg.seed,
+        ego_model="sumo" if ego_type else "external",
+        ego_type=ego_type,
+    )
 
 
 def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
@@ -192,7 +199,9 @@ def run(
             meta["versions"] = _versions()
             if disturbance is not None:
                 meta["disturbances_resolved"] = disturbance.describe()
-            recorder = Recorder(path, meta, attachments=_attachments(cfg))
+            if cfg.world is WorldKind.HIGHWAY:
+                meta["highway_resolved"] = world.settings.to_dict()
+            recorder = Recorder(path, meta, attachments=_attachments(cfg, world))
             recorder.start()
         result = simulate(
             world,
@@ -215,7 +224,9 @@ def run(
     return RunOutcome(config=cfg, result=result, path=path)
 
 
-def _attachments(cfg: RunConfig) -> list[Path]:
+def _attachments(cfg: RunConfig, world: Any) -> list[Path]:
+    if cfg.world is WorldKind.HIGHWAY:
+        return list(world.files)
     if cfg.world is WorldKind.ANALYTIC:
         if cfg.lead and cfg.lead.startswith("cycle("):
             from bas_acc.lead.scripted import parse_lead_profile

@@ -384,11 +384,55 @@ class SumoWorld:
         )
         self._arrived_number = fn("simulation_getArrivedNumber", sim.getArrivedNumber)
         self._arrived_ids = sim.getArrivedIDList
+        self._move_to = fn("vehicle_moveTo", v.moveTo)
+        self._mirrored: dict[str, float] = {}  # mirrored vehicle id -> its last speed
         self._lead_pending = lead is not None and not self._lead_in_net
         self._steps = 0
         self._poll_every = max(1, int(round(1.0 / self.dt)))
         self._snap = self._measure(None)
         self._poll_messages()
+        return self._snap
+
+    # ------------------------------------------------------------- mirrored vehicles
+    def mirror_vehicle(
+        self, vid: str, lane: int, x_front: float, v: float, length: float, *,
+        edge: str = "road", route: str = "r_road", vtype: str = "hw_vehicle",
+    ) -> None:  # fmt: skip
+        """Place ``vid`` so that after the next :meth:`step` it is where another simulator has it.
+
+        It is then on lane ``lane`` of ``edge`` with its front bumper at ``x_front`` [m]
+        and speed ``v`` [m/s]. It is added first if needed (``moveTo`` inserts it at once,
+        without SUMO's insertion checks), with speed checks and lane changes off. The
+        position put now is one step back along SUMO's own update: ``v·dt`` (Euler) or
+        ``(v_prev + v)/2·dt`` (ballistic).
+        """
+        veh = self._ls.vehicle
+        v_prev = self._mirrored.get(vid)
+        if v_prev is None:
+            veh.add(vid, route, vtype, depart="now", departLane=str(lane),
+                    departPos="0", departSpeed=repr(max(v, 0.0)))  # fmt: skip
+            v_prev = max(v, 0.0)
+        if self.step_method == "ballistic":
+            pos = x_front - 0.5 * (v_prev + v) * self.dt
+        else:
+            pos = x_front - v * self.dt
+        self._move_to(vid, f"{edge}_{lane}", pos)
+        if vid not in self._mirrored:
+            veh.setSpeedMode(vid, 0)
+            veh.setLaneChangeMode(vid, 0)
+            if abs(veh.getLength(vid) - length) > 1e-9:
+                veh.setLength(vid, length)
+        self._set_speed(vid, v)
+        self._mirrored[vid] = v
+
+    def remove_vehicle(self, vid: str) -> None:
+        """Take a mirrored vehicle out of SUMO at once."""
+        if self._mirrored.pop(vid, None) is not None:
+            self._ls.vehicle.remove(vid)
+
+    def remeasure(self) -> WorldSnapshot:
+        """Re-read the current snapshot (after placing vehicles without stepping)."""
+        self._snap = self._measure(None)
         return self._snap
 
     def close(self) -> None:
