@@ -20,6 +20,7 @@ the compiled kernel runs without the GIL.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -83,22 +84,31 @@ def supports(cfg: RunConfig) -> str | None:
 
 def lead_trajectory(cfg: RunConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Lead position [m] and speed [m/s] at every step time, from the analytic world itself."""
+    x, v = _lead_trajectory(cfg.initial, cfg.lead, cfg.dt, int(round(cfg.duration / cfg.dt)))
+    return x.copy(), v.copy()  # writable: numba's signature takes plain arrays
+
+
+@functools.lru_cache(maxsize=16)
+def _lead_trajectory(
+    initial: tuple[float, float, float], lead: str | None, dt: float, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    from bas_acc.config import make_run_config
     from bas_acc.cosim.run import build_world
     from bas_acc.vehicle import FollowerState
 
-    world = build_world(cfg)
-    n = int(round(cfg.duration / cfg.dt))
+    world = build_world(make_run_config(world="analytic", initial=initial, lead=lead, dt=dt))
     x, v = np.empty(n + 1), np.empty(n + 1)
-    snap = world.reset(seed=cfg.seed)
+    snap = world.reset(seed=0)  # no lead disturbances here: the lead is the same for every seed
     still = FollowerState(0.0, 0.0, 0.0)
     for k in range(n + 1):
-        lead = snap.lead
-        x[k], v[k] = lead.x, lead.v
+        lead_now = snap.lead
+        x[k], v[k] = lead_now.x, lead_now.v
         if k < n:
             world.apply(still)
             world.step()
             snap = world.observe()
     world.close()
+    x.flags.writeable = v.flags.writeable = False
     return x, v
 
 
