@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -37,21 +38,48 @@ seed = {{ range = [0, {runs // 2}] }}
 """
 
 
-def bare(spec, folder: Path, with_summary: bool) -> float:
-    t0 = time.perf_counter()
+_SPIN = "x = 0\nfor i in range(12_000_000):\n    x += i\n"
+
+
+def parallel_ceiling() -> float:
+    """What 2 processes get on this machine now: one busy loop alone vs two at once."""
+    import subprocess
+    import sys
+
+    def spin(k: int) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _SPIN]) for _ in range(k)]
+        for p in procs:
+            p.wait()
+        return time.perf_counter() - t0
+
+    return 2 * spin(1) / spin(2)
+
+
+def cpu_s() -> float:
+    """CPU time [s] of this process and of its finished (waited-for) children."""
+    me, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def bare(spec, folder: Path, with_summary: bool) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), cpu_s()
     for r in spec.runs:
         path = folder / f"{r.id}.mcap"
         run(r.config, out=path)
         if with_summary:
             summarize(read_log(path))
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, cpu_s() - c0
 
 
-def batch(spec, folder: Path, workers: int) -> float:
-    t0 = time.perf_counter()
+def batch(spec, folder: Path, workers: int) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), cpu_s()
     s = run_batch(spec, folder, workers=workers)
     assert s.ok == len(spec.runs), s
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, cpu_s() - c0
 
 
 def main() -> None:
@@ -66,7 +94,8 @@ def main() -> None:
     load = os.getloadavg()[0]
     print(f"{n} analytic runs of {args.duration:g} s (dt 0.01), {os.cpu_count()} CPUs, "
           f"load average {load:.2f} at start; fastest of {args.rounds} rounds")  # fmt: skip
-    best: dict[str, float] = {}
+    ceiling = parallel_ceiling()
+    best: dict[str, tuple[float, float]] = {}  # fastest (wall, cpu) of the rounds
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         (root / "warm").mkdir()
@@ -82,23 +111,22 @@ def main() -> None:
             times["b2h"] = batch(half, root / f"b2h_{k}", 2)
             for key, t in times.items():
                 best[key] = min(best.get(key, t), t)
-    t_bare, t_bare_s, t1, t1_half, t2, t2_half = (
-        best[k] for k in ("bare", "bare_s", "b1", "b1h", "b2", "b2h")
-    )
-    per_bare, per_bare_s = t_bare / n, t_bare_s / n
-    marginal1 = (t1 - t1_half) / (n - m)
-    fixed1 = t1 - n * marginal1
-    print(f"bare run() loop           {t_bare:7.2f} s  {1e3 * per_bare:7.1f} ms/run")
-    print(f"bare run()+summarize loop {t_bare_s:7.2f} s  {1e3 * per_bare_s:7.1f} ms/run")
-    print(f"batch, 1 worker           {t1:7.2f} s  {1e3 * t1 / n:7.1f} ms/run end to end")
-    print(f"batch, 2 workers          {t2:7.2f} s  {1e3 * t2 / n:7.1f} ms/run end to end")
-    print(f"throughput 2 vs 1 worker  {t1 / t2:7.2f}x end to end, "
-          f"{(t1 - t1_half) / (t2 - t2_half):.2f}x marginal (start cost excluded)")  # fmt: skip
-    print(f"batch 1 worker: fixed start {fixed1:.2f} s, marginal {1e3 * marginal1:.1f} ms/run")
-    print(f"per-run overhead vs run()+summarize: {100 * (marginal1 / per_bare_s - 1):+.1f} % "
-          f"marginal, {100 * (t1 / t_bare_s - 1):+.1f} % end to end")  # fmt: skip
-    print(f"per-run overhead vs bare run():      {100 * (marginal1 / per_bare - 1):+.1f} % "
-          f"marginal (the batch also reads each log back and summarizes it)")  # fmt: skip
+    wall = {k: v[0] for k, v in best.items()}
+    cpu = {k: v[1] for k, v in best.items()}
+    print("                              wall [s]  ms/run   CPU [s]  ms/run")
+    for key, label in (("bare", "bare run() loop"), ("bare_s", "bare run()+summarize loop"),
+                       ("b1", "batch, 1 worker"), ("b2", "batch, 2 workers")):  # fmt: skip
+        print(f"{label:28s}{wall[key]:9.2f} {1e3 * wall[key] / n:7.1f} "
+              f"{cpu[key]:9.2f} {1e3 * cpu[key] / n:7.1f}")  # fmt: skip
+    print(f"throughput 2 vs 1 worker: {wall['b1'] / wall['b2']:.2f}x end to end (wall); "
+          f"ceiling now (2 busy loops vs 1): {ceiling:.2f}x")  # fmt: skip
+    for what, t in (("wall", wall), ("CPU", cpu)):
+        marginal = (t["b1"] - t["b1h"]) / (n - m)
+        fixed = t["b1"] - n * marginal
+        print(f"batch 1 worker ({what}): fixed {fixed:.2f} s, marginal {1e3 * marginal:.1f} ms/run;"
+              f" overhead vs run()+summarize {100 * (marginal * n / t['bare_s'] - 1):+.1f} %"
+              f" marginal, {100 * (t['b1'] / t['bare_s'] - 1):+.1f} % end to end;"
+              f" vs bare run() {100 * (marginal * n / t['bare'] - 1):+.1f} % marginal")  # fmt: skip
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
