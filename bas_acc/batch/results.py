@@ -19,6 +19,7 @@ from typing import Any
 
 from bas_acc.batch.execute import METRIC_COLUMNS
 from bas_acc.batch.spec import BatchSpec
+from bas_acc.errors import ConfigError
 
 __all__ = ["ResultStore", "write_table", "STATUSES"]
 
@@ -39,6 +40,30 @@ class ResultStore:
         self.out = Path(out)
         self.runs = self.out / "runs"
         self.results = self.out / "results"
+
+    def lock(self) -> None:
+        """Hold ``DIR/.lock`` for this process: one batch at a time per folder.
+
+        The lock (``flock``) goes when the process ends, however it ends, so a
+        killed batch never leaves the folder locked.
+        """
+        import fcntl
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        handle = (self.out / ".lock").open("a+")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            raise ConfigError(f"{self.out} is in use by another running batch") from None
+        self._lock = handle
+
+    def unlock(self) -> None:
+        """Release :meth:`lock`."""
+        handle = getattr(self, "_lock", None)
+        if handle is not None:
+            handle.close()
+            self._lock = None
 
     def prepare(self) -> None:
         """Create the folders and remove temporary files a killed batch left."""

@@ -76,6 +76,22 @@ def run_batch(
         )
     if store.out.exists() and not store.out.is_dir():
         raise ConfigError(f"-o must be a folder, got '{store.out}' (a file)")
+    store.lock()
+    try:
+        return _run_locked(spec, store, workers, scheduler, retry_failed, on_progress, t0)
+    finally:
+        store.unlock()
+
+
+def _run_locked(
+    spec: BatchSpec,
+    store: ResultStore,
+    workers: int | None,
+    scheduler: Any,
+    retry_failed: bool,
+    on_progress: ProgressFn | None,
+    t0: float,
+) -> BatchSummary:
     store.prepare()
     (store.out / "spec.toml").write_text(spec.text)
     done = store.read()

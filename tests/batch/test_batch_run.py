@@ -170,3 +170,15 @@ def test_interrupted_batch_keeps_rows_and_writes_the_table(tmp_path, monkeypatch
         run_batch(spec, tmp_path / "b", workers=1)
     rows = pq.read_table(tmp_path / "b" / "results.parquet").to_pylist()
     assert [r["id"] for r in rows] == [spec.runs[0].id]
+
+
+def test_one_batch_at_a_time_per_folder(tmp_path):
+    from bas_acc.batch.results import ResultStore
+
+    holder = ResultStore(tmp_path / "b")
+    holder.lock()  # another batch running in this folder
+    spec = load_batch_spec(EXAMPLE)
+    with pytest.raises(ConfigError, match=re.escape("b is in use by another running batch")):
+        run_batch(spec, tmp_path / "b", workers=1, resume=True)
+    holder.unlock()
+    assert run_batch(spec, tmp_path / "b", workers=2, resume=True).ok == 24
