@@ -137,7 +137,8 @@ def plot_results(
             g = next((g for g in groups if g["controller"] == ctl and g["scenario"] == sc), None)
             rates.append(100 * (g["violation_rate"] or 0.0) if g else 0.0)
         xs = np.arange(len(controllers)) + (j - (len(scenarios) - 1) / 2) * width
-        ax.bar(xs, rates, width=width * 0.9, label=sc, color=colors[j % len(colors)])
+        bars = ax.bar(xs, rates, width=width * 0.9, label=sc, color=colors[j % len(colors)])
+        ax.bar_label(bars, labels=[f"{r:.0f}%" for r in rates], fontsize=8)
     ax.set_xticks(range(len(controllers)), controllers)
     ax.set_ylabel("runs with a violation or collision [%]")
     ax.set_ylim(0, 100)
