@@ -174,3 +174,12 @@ def test_a_bad_value_in_the_last_run_fails_before_anything_runs(tmp_path):
 def test_missing_spec_file(tmp_path):
     with pytest.raises(ConfigError, match="spec must be an existing TOML file"):
         load_batch_spec(tmp_path / "nope.toml")
+
+
+def test_sample_example_expands_to_600_checked_runs():
+    s = load_batch_spec(Path(__file__).parent / "data" / "sample.toml")
+    assert len(s.runs) == 600 and s.name == "tau-gamma-sample"
+    assert s.axes == ("controller", "tau_d", "gamma", "seed", "gains")
+    taus = [r.config.tau_d for r in s.runs]
+    assert min(taus) >= 1.5 and max(taus) <= 2.5
+    assert {r.config.gains for r in s.runs} == {"K1", "K2"}
