@@ -56,6 +56,7 @@ class _Worker:
             [sys.executable, "-m", "bas_acc.batch.worker", str(fd)],
             pass_fds=(fd,),
             stdin=subprocess.DEVNULL,
+            stdout=2,  # anything a run prints goes to stderr: stdout is for --json
             env=_worker_env(),
         )
         child.close()
@@ -108,9 +109,16 @@ def run_local(
     start_failures = 0
     try:
         while True:
-            for w in pool:
+            for i, w in enumerate(pool):
                 if w.ready and w.task is None and pending:
-                    w.give(pending.popleft())
+                    try:
+                        w.give(pending[0])
+                    except OSError:  # died between "ready" and its task: replace it
+                        w.task = None
+                        w.kill()
+                        pool[i] = _Worker()
+                        continue
+                    pending.popleft()
             busy = [w for w in pool if w.task is not None]
             if not busy and not pending:
                 return
