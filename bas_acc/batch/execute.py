@@ -122,10 +122,8 @@ def _execute(task: RunTask) -> dict[str, Any]:
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
     deadline = t0 + task.timeout_s if task.timeout_s else math.inf
-    sim_t = [0.0]
 
     def watch(t: float) -> None:
-        sim_t[0] = t
         if time.perf_counter() > deadline:
             raise RunTimeout(f"timed out after {task.timeout_s:g} s (at t = {t:.2f} s simulated)")
 
@@ -139,13 +137,13 @@ def _execute(task: RunTask) -> dict[str, Any]:
             row.update(status="timeout", error=str(exc))
         except Exception as exc:  # noqa: BLE001 - a failing run is a row, the batch goes on
             row.update(status="failed", error=_first_line(exc))
-        if tmp.exists():
+        wrote = tmp.exists()
+        if wrote:
             os.replace(tmp, final)
             if task.ship_log:
                 row["mcap_bytes"] = final.read_bytes()
-            row["path"] = f"runs/{task.id}.mcap"
-        else:
-            row["path"] = None
+        kept = wrote and (task.ship_log or scratch is None)  # a scratch log without ship is gone
+        row["path"] = f"runs/{task.id}.mcap" if kept else None
     finally:
         if tmp.exists():
             tmp.unlink()
