@@ -436,6 +436,9 @@ def simulate_batch(
     shape = (ns, n + 1) if record else (0, 0)
     rec = tuple(np.full(shape, np.nan) for _ in range(3))
     zeros = np.zeros((n + 1, min(chunk, ns)))
+    channels = {spec.split(":", 1)[0].strip() for spec in cfg.disturbances}
+    slots = {"actuator": bool(channels & {"actuator", "actuator_force"}),
+             "sensor_D": "sensor_D" in channels, "sensor_v": "sensor_v" in channels}  # fmt: skip
 
     def disturbances(lo: int, hi: int) -> tuple[NDArray[np.float64], ...]:
         """The chunk's realizations, time-major (n + 1, lanes)."""
@@ -444,7 +447,12 @@ def simulate_batch(
         from bas_acc.disturbances import realize
 
         d = realize(cfg.disturbances, t, seeds[lo:hi], dt=dt)
-        return tuple(np.ascontiguousarray(d[k].T) for k in ("actuator", "sensor_D", "sensor_v"))
+        quiet = np.ascontiguousarray(zeros[:, : hi - lo])
+        return tuple(  # a slot no spec drives stays zero: no copy
+            np.ascontiguousarray(d[k].T) if used else quiet
+            for k, used in (("actuator", slots["actuator"]), ("sensor_D", slots["sensor_D"]),
+                            ("sensor_v", slots["sensor_v"]))
+        )  # fmt: skip
 
     bounds = [(lo, min(ns, lo + chunk)) for lo in range(0, ns, chunk)]
     # the compiled kernel releases the GIL: the next chunk is realized meanwhile
