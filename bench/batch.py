@@ -26,10 +26,10 @@ from bas_acc.cosim.run import run
 from bas_acc.log import read_log
 
 
-def spec_text(runs: int, duration: float) -> str:
+def spec_text(runs: int, duration: float, world: str = "analytic") -> str:
     return f"""
 [base]
-world = "analytic"
+world = "{world}"
 duration = {duration}
 disturbances = ["actuator:uniform(amp=1*M*g, hold=0.1)"]
 [axes]
@@ -87,12 +87,13 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=48)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--rounds", type=int, default=3, help="repeat and keep the fastest of each")
+    ap.add_argument("--world", default="analytic", help="analytic | sumo (the paper scenario)")
     args = ap.parse_args()
-    full = parse_batch_spec(spec_text(args.runs, args.duration))
-    half = parse_batch_spec(spec_text(args.runs // 2, args.duration))
+    full = parse_batch_spec(spec_text(args.runs, args.duration, args.world))
+    half = parse_batch_spec(spec_text(args.runs // 2, args.duration, args.world))
     n, m = len(full.runs), len(half.runs)
     load = os.getloadavg()[0]
-    print(f"{n} analytic runs of {args.duration:g} s (dt 0.01), {os.cpu_count()} CPUs, "
+    print(f"{n} {args.world} runs of {args.duration:g} s (dt 0.01), {os.cpu_count()} CPUs, "
           f"load average {load:.2f} at start; fastest of {args.rounds} rounds")  # fmt: skip
     ceiling = parallel_ceiling()
     best: dict[str, tuple[float, float]] = {}  # fastest (wall, cpu) of the rounds
