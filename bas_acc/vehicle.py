@@ -82,19 +82,20 @@ def step_follower(
     backwards stops, and its force is kept (as a brake holding it).
     """
     M, f0, f1, f2 = params.M, params.f0, params.f1, params.f2
-
-    def deriv(v: float, F: float) -> tuple[float, float]:
-        return v, (F - f0 - f1 * v - f2 * v * v) / M
-
-    x0, v0, F0 = state.x, state.v, state.F
+    x0, v0, F0 = state
     h2 = 0.5 * dt
-    k1x, k1v = deriv(v0, F0)
-    k2x, k2v = deriv(v0 + h2 * k1v, F0 + h2 * u)
-    k3x, k3v = deriv(v0 + h2 * k2v, F0 + h2 * u)
-    k4x, k4v = deriv(v0 + dt * k3v, F0 + dt * u)
-    x1 = x0 + dt / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x)
-    v1 = v0 + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    F_mid = F0 + h2 * u
     F1 = F0 + dt * u
+    # RK4 on (x, v) with F(t) = F0 + u·t; the stages written out (a hot path)
+    k1v = (F0 - f0 - f1 * v0 - f2 * v0 * v0) / M
+    v2 = v0 + h2 * k1v
+    k2v = (F_mid - f0 - f1 * v2 - f2 * v2 * v2) / M
+    v3 = v0 + h2 * k2v
+    k3v = (F_mid - f0 - f1 * v3 - f2 * v3 * v3) / M
+    v4 = v0 + dt * k3v
+    k4v = (F1 - f0 - f1 * v4 - f2 * v4 * v4) / M
+    x1 = x0 + dt / 6.0 * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
+    v1 = v0 + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
     if v1 < 0.0:
         v1 = 0.0
-    return FollowerState(x=x1, v=v1, F=F1)
+    return FollowerState(x1, v1, F1)
