@@ -18,6 +18,7 @@ from typing import Annotated, Any
 import typer
 
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
+from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.errors import BasAccError, ConfigError
 
 __all__ = ["app", "main"]
@@ -280,6 +281,7 @@ app.command("inspect")(inspect_cmd)
 app.command("check")(check_cmd)
 app.command("plot")(plot_cmd)
 app.command("export")(export_cmd)
+app.command("robustness")(robustness_cmd)
 
 
 def main() -> None:
