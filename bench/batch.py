@@ -112,6 +112,7 @@ def main() -> None:
             times["b2h"] = batch(half, root / f"b2h_{k}", 2)
             for key, t in times.items():
                 best[key] = min(best.get(key, t), t)
+    ceiling_end = parallel_ceiling()
     wall = {k: v[0] for k, v in best.items()}
     cpu = {k: v[1] for k, v in best.items()}
     print("                              wall [s]  ms/run   CPU [s]  ms/run")
@@ -119,8 +120,10 @@ def main() -> None:
                        ("b1", "batch, 1 worker"), ("b2", "batch, 2 workers")):  # fmt: skip
         print(f"{label:28s}{wall[key]:9.2f} {1e3 * wall[key] / n:7.1f} "
               f"{cpu[key]:9.2f} {1e3 * cpu[key] / n:7.1f}")  # fmt: skip
-    print(f"throughput 2 vs 1 worker: {wall['b1'] / wall['b2']:.2f}x end to end (wall); "
-          f"ceiling now (2 busy loops vs 1): {ceiling:.2f}x")  # fmt: skip
+    print(
+        f"throughput 2 vs 1 worker: {wall['b1'] / wall['b2']:.2f}x end to end (wall); "
+        f"ceiling (2 busy loops vs 1) {ceiling:.2f}x before, {ceiling_end:.2f}x after"
+    )
     for what, t in (("wall", wall), ("CPU", cpu)):
         marginal = (t["b1"] - t["b1h"]) / (n - m)
         fixed = t["b1"] - n * marginal
