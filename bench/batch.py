@@ -82,6 +82,13 @@ def batch(spec, folder: Path, workers: int) -> tuple[float, float]:
     return time.perf_counter() - t0, cpu_s() - c0
 
 
+def in_worker_s(folder: Path) -> float:
+    """Sum of the rows' wall_s: each run's time inside its worker (run, read back, summarize)."""
+    import pyarrow.parquet as pq
+
+    return float(sum(pq.read_table(folder / "results.parquet").column("wall_s").to_pylist()))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=48)
@@ -107,6 +114,7 @@ def main() -> None:
                 (root / f"{name}{k}").mkdir()
                 times[name] = bare(full, root / f"{name}{k}", name == "bare_s")
             times["b1"] = batch(full, root / f"b1_{k}", 1)
+            times["inside"] = (in_worker_s(root / f"b1_{k}"), 0.0)
             times["b1h"] = batch(half, root / f"b1h_{k}", 1)
             times["b2"] = batch(full, root / f"b2_{k}", 2)
             times["b2h"] = batch(half, root / f"b2h_{k}", 2)
@@ -131,6 +139,11 @@ def main() -> None:
               f" overhead vs run()+summarize {100 * (marginal * n / t['bare_s'] - 1):+.1f} %"
               f" marginal, {100 * (t['b1'] / t['bare_s'] - 1):+.1f} % end to end;"
               f" vs bare run() {100 * (marginal * n / t['bare'] - 1):+.1f} % marginal")  # fmt: skip
+    inside = wall["inside"]
+    print(f"inside the 1-worker batch's worker: {1e3 * inside / n:.1f} ms/run, "
+          f"{100 * (inside / wall['bare_s'] - 1):+.1f} % vs run()+summarize in this process; "
+          f"the rest of end to end ({1e3 * (wall['b1'] - inside) / n:.1f} ms/run) is worker start "
+          f"and the table")  # fmt: skip
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
