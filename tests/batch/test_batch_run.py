@@ -83,16 +83,16 @@ def test_failures_and_timeouts_are_rows_and_the_others_go_on(tmp_path):
         [base]
         world = "analytic"
         [axes]
-        duration = [1.0, 60.0]
-        controller = ["pid"]
+        duration = [1.0, 600.0]  # 600 s of PIDB takes far longer than 0.05 s
+        controller = ["pidb"]
     """
     out = tmp_path / "out"
     summary = run_batch(parse_batch_spec(text), out, workers=2)
     rows = {r["duration"]: r for r in table_rows(out)}
     assert rows[1.0]["status"] == "ok" and rows[1.0]["error"] is None
-    assert rows[60.0]["status"] == "timeout"
-    assert rows[60.0]["error"].startswith("timed out after 0.05 s (at t = ")
-    assert rows[60.0]["min_h_m"] is None
+    assert rows[600.0]["status"] == "timeout"
+    assert rows[600.0]["error"].startswith("timed out after 0.05 s (at t = ")
+    assert rows[600.0]["min_h_m"] is None
     assert (summary.ok, summary.timeout) == (1, 1)
 
     text = f"""
