@@ -17,6 +17,7 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc.cli_batch import batch_app
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
 from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.errors import BasAccError, ConfigError
@@ -282,6 +283,7 @@ app.command("check")(check_cmd)
 app.command("plot")(plot_cmd)
 app.command("export")(export_cmd)
 app.command("robustness")(robustness_cmd)
+app.add_typer(batch_app, name="batch")
 
 
 def main() -> None:

@@ -57,6 +57,14 @@ def resolve_run_config(**given: Any) -> RunConfig:
                     values[key] = v
             if probe.world is WorldKind.ANALYTIC and getattr(scenario, "initial", None):
                 values["initial"] = tuple(scenario.initial)
+            profile = getattr(scenario, "lead_profile", ())
+            if probe.world is WorldKind.ANALYTIC and len(profile) > 1:
+                # the scenario's scripted lead, the same speeds SUMO is given
+                from bas_acc.lead.scripted import Piecewise
+
+                values["lead"] = Piecewise(
+                    times=tuple(t for t, _ in profile), speeds=tuple(v for _, v in profile)
+                ).spec
     values.update(given)
     return make_run_config(**values)
 

@@ -7,6 +7,7 @@ acceleration [m/s²]. The text form used on the command line and in run files:
     steps(t=20;40, v=10;15;5, accel=2)
     sinusoid(mean=15, amp=5, period=20)
     brake(v=30, decel=8, at=10, hold=5, accel=2)
+    piecewise(t=0;5;8.75, v=30;30;0)   # speed linear between breakpoints
     cycle(path=drive.csv)        # CSV with columns time [s], speed [m/s]
 """
 
@@ -21,7 +22,16 @@ from pathlib import Path
 
 from bas_acc.errors import ConfigError
 
-__all__ = ["LeadProfile", "parse_lead_profile", "Constant", "Steps", "Sinusoid", "Brake", "Cycle"]
+__all__ = [
+    "LeadProfile",
+    "parse_lead_profile",
+    "Constant",
+    "Steps",
+    "Sinusoid",
+    "Brake",
+    "Piecewise",
+    "Cycle",
+]
 
 
 class LeadProfile:
@@ -161,12 +171,46 @@ class Brake(LeadProfile):
 
 
 @dataclass(frozen=True)
-class Cycle(LeadProfile):
-    """A drive cycle: speed linearly interpolated from a CSV of time [s], speed [m/s]."""
+class Piecewise(LeadProfile):
+    """Speed linearly interpolated between (time [s], speed [m/s]) breakpoints."""
 
-    path: Path
     times: tuple[float, ...]
     speeds: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.times) != len(self.speeds) or len(self.times) < 2:
+            raise ConfigError(
+                "lead piecewise needs as many times as speeds, at least two, got "
+                f"{len(self.times)} times and {len(self.speeds)} speeds"
+            )
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ConfigError(f"lead piecewise times must increase, got t={self.times}")
+        if any(v < 0 for v in self.speeds):
+            raise ConfigError(f"lead piecewise speeds must be >= 0, got v={self.speeds}")
+
+    @property
+    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
+        ts = ";".join(f"{x:g}" for x in self.times)
+        vs = ";".join(f"{x:g}" for x in self.speeds)
+        return f"piecewise(t={ts}, v={vs})"
+
+    def speed_accel(self, t: float) -> tuple[float, float]:
+        """Linear interpolation; constant before the first and after the last breakpoint."""
+        ts, vs = self.times, self.speeds
+        if t <= ts[0]:
+            return vs[0], 0.0
+        if t >= ts[-1]:
+            return vs[-1], 0.0
+        i = bisect.bisect_right(ts, t) - 1
+        a = (vs[i + 1] - vs[i]) / (ts[i + 1] - ts[i])
+        return vs[i] + a * (t - ts[i]), a
+
+
+@dataclass(frozen=True)
+class Cycle(Piecewise):
+    """A drive cycle: a :class:`Piecewise` profile read from a CSV of time [s], speed [m/s]."""
+
+    path: Path = Path()
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Cycle:
@@ -196,22 +240,11 @@ class Cycle(LeadProfile):
                 speeds.append(v)
         if len(times) < 2:
             raise ConfigError(f"{p}: a drive cycle needs at least two rows of time,speed")
-        return cls(path=p, times=tuple(times), speeds=tuple(speeds))
+        return cls(times=tuple(times), speeds=tuple(speeds), path=p)
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
         return f"cycle(path={self.path})"
-
-    def speed_accel(self, t: float) -> tuple[float, float]:
-        """Linear interpolation; constant before the first and after the last row."""
-        ts, vs = self.times, self.speeds
-        if t <= ts[0]:
-            return vs[0], 0.0
-        if t >= ts[-1]:
-            return vs[-1], 0.0
-        i = bisect.bisect_right(ts, t) - 1
-        a = (vs[i + 1] - vs[i]) / (ts[i + 1] - ts[i])
-        return vs[i] + a * (t - ts[i]), a
 
 
 _SPEC = re.compile(r"^\s*([a-z_]+)\s*(?:\((.*)\))?\s*$")
@@ -220,6 +253,7 @@ _KINDS: dict[str, tuple[str, ...]] = {
     "steps": ("t", "v", "accel"),
     "sinusoid": ("mean", "amp", "period"),
     "brake": ("v", "decel", "at", "hold", "accel"),
+    "piecewise": ("t", "v"),
     "cycle": ("path",),
 }
 
@@ -246,6 +280,15 @@ def parse_lead_profile(spec: str, default_v: float = 10.0) -> LeadProfile:
             if "path" not in kw:
                 raise ConfigError(f"lead cycle needs path=FILE.csv, got lead='{spec}'")
             return Cycle.from_csv(kw["path"])
+        if kind == "piecewise":
+            if "t" not in kw or "v" not in kw:
+                raise ConfigError(
+                    f"lead piecewise needs t=T0;T1.. and v=V0;V1.., got lead='{spec}'"
+                )
+            return Piecewise(
+                times=tuple(float(x) for x in kw["t"].split(";")),
+                speeds=tuple(float(x) for x in kw["v"].split(";")),
+            )
         if kind == "steps":
             if "t" not in kw or "v" not in kw:
                 raise ConfigError(f"lead steps needs t=T1;T2.. and v=V0;V1;.., got lead='{spec}'")

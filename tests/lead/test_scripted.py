@@ -46,7 +46,7 @@ def test_cycle_from_csv(tmp_path):
 @pytest.mark.parametrize(
     ("spec", "message"),
     [
-        ("warp(v=3)", "lead must be one of constant, steps, sinusoid, brake, cycle"),
+        ("warp(v=3)", "lead must be one of constant, steps, sinusoid, brake, piecewise, cycle"),
         ("constant(speed=3)", "lead constant takes v, got 'speed=3'"),
         ("brake(decel=-1)", "lead brake decel must be > 0, got decel=-1.0"),
         ("sinusoid(mean=5, amp=6)", "lead sinusoid amp must be <= mean"),
@@ -58,6 +58,14 @@ def test_cycle_from_csv(tmp_path):
 def test_bad_specs(spec, message):
     with pytest.raises(ConfigError, match=re.escape(message)):
         parse_lead_profile(spec)
+
+
+def test_piecewise_distance_is_the_trapezoid_area():
+    p = parse_lead_profile("piecewise(t=0;5;8.75;12.75;27.75, v=30;30;0;0;30)")
+    dist = quad(lambda t: p.speed_accel(t)[0], 0, 40, points=[5, 8.75, 12.75, 27.75], limit=200)[0]
+    area = 30 * 5 + 0.5 * 30 * 3.75 + 0 + 0.5 * 30 * 15 + 30 * (40 - 27.75)
+    assert dist == pytest.approx(area, rel=1e-9)
+    assert parse_lead_profile(p.spec) == p
 
 
 def test_spec_round_trips():
