@@ -10,7 +10,6 @@ from __future__ import annotations
 import functools
 import json
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
@@ -21,6 +20,7 @@ from bas_acc.cli_batch import batch_app
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
 from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.errors import BasAccError, ConfigError
+from bas_acc.progress import LazyProgress
 
 __all__ = ["app", "main"]
 
@@ -52,39 +52,6 @@ def _one_line_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
 
 def _print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
-
-
-class _LazyProgress:
-    """A rich progress bar that appears only once a run has taken a few seconds."""
-
-    def __init__(self, total: float, label: str, after_s: float = 2.0) -> None:
-        self.total, self.label, self.after_s = total, label, after_s
-        self.t0 = time.perf_counter()
-        self.bar: Any = None
-        self.task: Any = None
-
-    def __call__(self, t: float) -> None:
-        if self.bar is None:
-            if time.perf_counter() - self.t0 < self.after_s:
-                return
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self.bar = Progress(
-                TextColumn("{task.description}"),
-                BarColumn(),
-                TextColumn("{task.completed:.0f}/{task.total:.0f} s simulated"),
-                TimeRemainingColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            )
-            self.bar.start()
-            self.task = self.bar.add_task(self.label, total=self.total)
-        self.bar.update(self.task, completed=t)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
 
 
 def _summary_table(summary: dict[str, Any], title: str) -> None:
@@ -191,9 +158,9 @@ def run(
     )
     given.update({k: v for k, v in cli.items() if v is not None})
     cfg = resolve_run_config(**given)
-    progress = _LazyProgress(cfg.duration, f"{cfg.scenario} · {cfg.controller.value}")
+    progress = LazyProgress(f"{cfg.scenario} · {cfg.controller.value}", unit="s simulated")
     try:
-        outcome = run_one(cfg, progress=progress)
+        outcome = run_one(cfg, progress=lambda t: progress.update(t, cfg.duration))
     finally:
         progress.close()
     assert outcome.path is not None

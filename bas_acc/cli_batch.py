@@ -24,6 +24,7 @@ import typer
 from typer.core import TyperGroup
 
 from bas_acc.errors import BasAccError
+from bas_acc.progress import LazyProgress
 
 __all__ = ["batch_app", "batch_run_cmd", "batch_report_cmd", "main"]
 
@@ -71,46 +72,6 @@ def _print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
 
 
-class _Bar:
-    """A rich progress bar on stderr: runs done, failed, ETA."""
-
-    def __init__(self, title: str) -> None:
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self.progress = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("runs · [red]{task.fields[failed]} failed[/red] ·"),
-            TimeElapsedColumn(),
-            TextColumn("· ETA"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-        )
-        self.title = title
-        self.task: Any = None
-
-    def __call__(self, done: int, failed: int, total: int) -> None:
-        if self.task is None:
-            self.progress.start()
-            # the ETA comes from the runs finished here (rich's speed), not the skipped ones
-            self.task = self.progress.add_task(
-                self.title, total=total, completed=done, failed=failed
-            )
-        self.progress.update(self.task, completed=done, failed=failed)
-
-    def close(self) -> None:
-        self.progress.stop()
-
-
 @batch_app.command("run")
 @_one_line
 def batch_run_cmd(
@@ -152,10 +113,13 @@ def batch_run_cmd(
         else:
             typer.echo(f"{spec}: {len(plan.runs)} runs over {', '.join(plan.axes) or 'no axes'}")
         return
-    bar = _Bar(plan.name)
+    bar = LazyProgress(plan.name, unit="runs", after_s=0.0)
     try:
-        result = run_batch(plan, out, workers=workers, scheduler=scheduler, resume=resume,
-                           retry_failed=retry_failed, on_progress=bar)  # fmt: skip
+        result = run_batch(
+            plan, out, workers=workers, scheduler=scheduler, resume=resume,
+            retry_failed=retry_failed,
+            on_progress=lambda done, failed, total: bar.update(done, total, failed),
+        )  # fmt: skip
     finally:
         bar.close()
     if as_json:

@@ -16,6 +16,8 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc.progress import LazyProgress
+
 __all__ = ["robustness_cmd"]
 
 
@@ -29,41 +31,6 @@ def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
         return _one_line_errors(fn)(*args, **kwargs)
 
     return wrapper
-
-
-class _Progress:
-    """A rich progress bar on stderr that appears once a sweep has run a second."""
-
-    def __init__(self, after_s: float = 1.0) -> None:
-        import time
-
-        self._clock = time.perf_counter
-        self.t0, self.after_s = self._clock(), after_s
-        self.bar: Any = None
-        self.task: Any = None
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.bar is None:
-            if self._clock() - self.t0 < self.after_s or done >= total:
-                return
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self.bar = Progress(
-                TextColumn("robustness"),
-                BarColumn(),
-                TextColumn("{task.completed:.0f}/{task.total:.0f} runs"),
-                TimeRemainingColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            )
-            self.bar.start()
-            self.task = self.bar.add_task("robustness", total=total)
-        self.bar.update(self.task, completed=done)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
 
 
 def _table(result: Any) -> None:
@@ -188,9 +155,9 @@ def robustness_cmd(
         unit=unit,
     )
     folder = out or Path("logs") / f"robustness-{_dt.datetime.now():%Y%m%d-%H%M%S}"
-    progress = _Progress()
+    progress = LazyProgress("robustness", unit="runs", after_s=1.0)
     try:
-        result = run_sweep(sweep, workers=workers, progress=progress)
+        result = run_sweep(sweep, workers=workers, progress=progress.update)
     finally:
         progress.close()
     csv_path = write_csv(result, folder / "robustness.csv")
