@@ -84,6 +84,9 @@ def simulate(
     n_steps = int(round(duration / dt))
     snap = world.reset(seed=seed) if initial is None else initial
     fs = FollowerState(snap.ego_x, snap.ego_v, resistance(snap.ego_v, params))
+    # log, events, disturbances and the controller use time from the run start (SUMO's
+    # clock starts when ego is inserted, one step in)
+    t0 = snap.t
     events: list[dict] = []
     in_violation = False
     violation_start = 0.0
@@ -102,9 +105,9 @@ def simulate(
     ) -> Observation:
         lead = s.lead
         if lead is None or s.D is None:
-            return Observation(t=s.t, v_f=s.ego_v + d[2], a_f=a, F=F)
+            return Observation(t=s.t - t0, v_f=s.ego_v + d[2], a_f=a, F=F)
         return Observation(
-            t=s.t,
+            t=s.t - t0,
             v_f=s.ego_v + d[2],
             a_f=a,
             F=F,
@@ -122,7 +125,7 @@ def simulate(
     step = 0
     prev_lead_id = snap.lead.id if snap.lead is not None else None
     while True:
-        t = snap.t
+        t = snap.t - t0
         cmd: Command = controller.step(obs, dt)
         u = cmd.u + d[0]
         lead = snap.lead
@@ -167,7 +170,7 @@ def simulate(
             break
         world.apply(None if follower_driven_by_world else nxt)
         for ev in world.step():
-            emit(ev.t, ev.kind, ev.detail or {})
+            emit(ev.t - t0, ev.kind, ev.detail or {})
         step += 1
         prev_lead_id = lead.id if lead is not None else None
         snap = world.observe()
@@ -178,17 +181,18 @@ def simulate(
             F = nxt.F
             a_f = acceleration(snap.ego_v, F, params)
         fs = FollowerState(snap.ego_x, snap.ego_v, F)
-        d = sample(snap.t) if sample else zero
+        d = sample(snap.t - t0) if sample else zero
         obs = observation(snap, fs.F, a_f, d)
         if progress is not None and step % 500 == 0:
-            progress(snap.t)
+            progress(snap.t - t0)
     if in_violation:
-        emit(snap.t, "violation", {"state": "open", "duration": snap.t - violation_start})
-    emit(snap.t, "end", {"reason": reason, "steps": step})
+        t_end = snap.t - t0
+        emit(t_end, "violation", {"state": "open", "duration": t_end - violation_start})
+    emit(snap.t - t0, "end", {"reason": reason, "steps": step})
     return RunResult(
         reason=reason,
         steps=step,
-        t_end=snap.t,
+        t_end=snap.t - t0,
         wall_s=time.perf_counter() - wall0,
         events=events,
     )
