@@ -28,8 +28,8 @@ from bas_acc.controllers._common import (
     integrate_reciprocal_barrier,
 )
 from bas_acc.controllers.base import Command, Observation
-from bas_acc.core.acc import K1, K2
-from bas_acc.core.acc import parse_gains as _core_parse_gains
+from bas_acc.core.gains import K1, K2
+from bas_acc.core.gains import parse_gains as _core_parse_gains
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration, resistance
 
@@ -46,7 +46,7 @@ __all__ = [
 Gains = tuple[float, float, float, float]
 
 # K1: paper gains [K_P, K_I, K_D, K_B] with high P and D gains (Fig. "ACC PIDB - large gains");
-# K2: moderate P and D gains (Fig. "ACC PIDB - smaller gains"). Defined once, in bas_acc.core.acc.
+# K2: moderate P and D gains (Fig. "ACC PIDB - smaller gains"). Defined once, in bas_acc.core.gains.
 
 _GAINS_MESSAGE = "gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={!r}"
 
@@ -58,7 +58,7 @@ def parse_gains(text: str | tuple[float, ...] | list[float]) -> Gains:
     ----------
     text : str or sequence of float
         ``"K1"``, ``"K2"`` (the paper's presets, case-insensitive), a string
-        ``"KP,KI,KD,KB"`` of four numbers (parsed by :func:`bas_acc.core.acc.parse_gains`),
+        ``"KP,KI,KD,KB"`` of four numbers (parsed by :func:`bas_acc.core.gains.parse_gains`),
         or a sequence of four numbers.
         Units: K_P [N/m], K_I [N/m/s], K_D [N·s/m], K_B [N/s per unit of z, m].
 

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from bas_acc.core.barrier import InverseBarrier
 from bas_acc.core.design import closed_loop_eigenvalues
 from bas_acc.core.embedded import SafetyEmbeddedSystem
+from bas_acc.core.gains import GAIN_PRESETS, K1, K2, Gains, parse_gains
 from bas_acc.errors import ConfigError, check_positive
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams
 
@@ -57,17 +58,9 @@ __all__ = [
     "pidb_eigenvalues",
 ]
 
-Gains = tuple[float, float, float, float]
-
 ACC_STATES = ("v_l", "v_f", "D", "int_e", "a_f")
 """Names of the plant states, in order: lead speed [m/s], follower speed [m/s],
 gap [m], integral of the speed error [m], follower acceleration [m/s²]."""
-
-K1: Gains = (50000.0, 5.0, 50000.0, 50000.0)
-"""Paper gains (K_P, K_I, K_D, K_B), "high proportional and derivative gains"."""
-K2: Gains = (1000.0, 5.0, 5000.0, 50000.0)
-"""Paper gains (K_P, K_I, K_D, K_B), "moderate gains"; the IS³ runs use these."""
-GAIN_PRESETS: dict[str, Gains] = {"K1": K1, "K2": K2}
 
 
 class DragRateModel(StrEnum):
@@ -150,33 +143,6 @@ def cruise_point(tau_d: float = 1.8, v_d: float = 22.0) -> AccLinearizationPoint
 
 PAPER_POINT = paper_point()
 CRUISE_POINT = cruise_point()
-
-
-def parse_gains(text: str) -> Gains:
-    """Parse ``"K1"``, ``"K2"`` or ``"KP,KI,KD,KB"`` into a gain tuple.
-
-    Raises
-    ------
-    ConfigError
-        One-line message naming the bad string.
-    """
-    if not isinstance(text, str):
-        raise ConfigError(f"gains must be a string, got gains={text!r}")
-    key = text.strip()
-    if key.upper() in GAIN_PRESETS:
-        return GAIN_PRESETS[key.upper()]
-    parts = [p.strip() for p in key.split(",")]
-    if len(parts) != 4:
-        raise ConfigError(f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ConfigError(
-            f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}"
-        ) from None
-    if not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"gains must be finite, got gains={text!r}")
-    return values  # type: ignore[return-value]
 
 
 def _check_gains(gains: tuple[float, ...] | list[float]) -> Gains:

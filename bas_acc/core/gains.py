@@ -1,0 +1,44 @@
+"""The paper's PIDB gains and their text form (light: no scipy, imported by the controllers)."""
+
+from __future__ import annotations
+
+import math
+
+from bas_acc.errors import ConfigError
+
+__all__ = ["Gains", "K1", "K2", "GAIN_PRESETS", "parse_gains"]
+
+Gains = tuple[float, float, float, float]
+
+K1: Gains = (50000.0, 5.0, 50000.0, 50000.0)
+"""Paper gains (K_P, K_I, K_D, K_B), "high proportional and derivative gains"."""
+K2: Gains = (1000.0, 5.0, 5000.0, 50000.0)
+"""Paper gains (K_P, K_I, K_D, K_B), "moderate gains"; the IS³ runs use these."""
+GAIN_PRESETS: dict[str, Gains] = {"K1": K1, "K2": K2}
+
+
+def parse_gains(text: str) -> Gains:
+    """Parse ``"K1"``, ``"K2"`` or ``"KP,KI,KD,KB"`` into a gain tuple.
+
+    Raises
+    ------
+    ConfigError
+        One-line message naming the bad string.
+    """
+    if not isinstance(text, str):
+        raise ConfigError(f"gains must be a string, got gains={text!r}")
+    key = text.strip()
+    if key.upper() in GAIN_PRESETS:
+        return GAIN_PRESETS[key.upper()]
+    parts = [p.strip() for p in key.split(",")]
+    if len(parts) != 4:
+        raise ConfigError(f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(
+            f"gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains={text!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"gains must be finite, got gains={text!r}")
+    return values  # type: ignore[return-value]
