@@ -115,7 +115,11 @@ def _lead_trajectory(
 # ------------------------------------------------------------------------ the kernel
 # Plain Python on floats, written exactly as PIDB/PID, the loop, step_follower and
 # integrate_reciprocal_barrier: numba compiles it without fastmath, so every
-# operation (and its order) is the same IEEE arithmetic as the one-run loop.
+# operation (and its order) is the same IEEE arithmetic as the one-run loop. The
+# copies live here rather than being imported because numba's on-disk cache only
+# watches this file: a kernel compiled against another module's function would go
+# stale when that module changes. tests/cosim/test_vectorized.py checks the two stay
+# equal bit for bit.
 
 
 def _reciprocal_barrier(
