@@ -7,19 +7,16 @@ JSON object on stdout. Heavy imports happen inside the commands so that
 
 from __future__ import annotations
 
-import functools
-import json
-import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from bas_acc.cli_batch import batch_app
+from bas_acc.cli_common import one_line_errors, print_json
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
 from bas_acc.cli_robustness import robustness_cmd
-from bas_acc.errors import BasAccError, ConfigError
+from bas_acc.errors import ConfigError
 from bas_acc.progress import LazyProgress
 
 __all__ = ["app", "main"]
@@ -30,28 +27,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="Adaptive cruise control co-simulation with barrier-state controllers, logged to MCAP.",
 )
-
-
-def _fail(message: str, code: int = 2) -> None:
-    typer.echo(f"error: {message}", err=True)
-    raise typer.Exit(code)
-
-
-def _one_line_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except BasAccError as exc:
-            _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-        except KeyboardInterrupt:
-            _fail("interrupted", 130)
-
-    return wrapper
-
-
-def _print_json(obj: Any) -> None:
-    sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
 
 
 def _summary_table(summary: dict[str, Any], title: str) -> None:
@@ -97,7 +72,7 @@ def _summary_table(summary: dict[str, Any], title: str) -> None:
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def run(
     world: Annotated[str | None, typer.Option(help="analytic | sumo | highway")] = None,
     scenario: Annotated[
@@ -168,7 +143,7 @@ def run(
     summary["path"] = str(outcome.path)
     summary["wall_s"] = round(outcome.result.wall_s, 4)
     if as_json:
-        _print_json(summary)
+        print_json(summary)
     else:
         rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
         _summary_table(
@@ -178,7 +153,7 @@ def run(
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def gains(
     gains: Annotated[str, typer.Option(help="K1 | K2 | KP,KI,KD,KB")] = "K2",
     gamma: Annotated[float, typer.Option(help="barrier-state gain γ")] = 1.0,
@@ -208,7 +183,7 @@ def gains(
         drag_rate=drag_rate,
     )
     if as_json:
-        _print_json(res)
+        print_json(res)
         return
     from rich.console import Console
     from rich.table import Table
@@ -223,7 +198,7 @@ def gains(
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def scenarios(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
@@ -232,7 +207,7 @@ def scenarios(
 
     items = list_scenarios()
     if as_json:
-        _print_json({"scenarios": [{"name": s.name, "description": s.description} for s in items]})
+        print_json({"scenarios": [{"name": s.name, "description": s.description} for s in items]})
         return
     from rich.console import Console
     from rich.table import Table

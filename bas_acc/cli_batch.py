@@ -12,9 +12,6 @@ and exits 2; ``--json`` prints exactly one JSON object on stdout.
 
 from __future__ import annotations
 
-import functools
-import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
@@ -23,7 +20,7 @@ import click
 import typer
 from typer.core import TyperGroup
 
-from bas_acc.errors import BasAccError
+from bas_acc.cli_common import one_line_errors, print_json
 from bas_acc.progress import LazyProgress
 
 __all__ = ["batch_app", "batch_run_cmd", "batch_report_cmd", "main"]
@@ -51,25 +48,10 @@ batch_app = typer.Typer(
 
 
 def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """One line on stderr and exit 2 for bad input; 130 on Ctrl-C."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except BasAccError as exc:
-            text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            typer.echo(f"error: {text}", err=True)
-            raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            typer.echo("error: interrupted (finished runs are kept; --resume goes on)", err=True)
-            raise typer.Exit(130) from None
-
-    return wrapper
-
-
-def _print_json(obj: Any) -> None:
-    sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+    """One line on stderr and exit 2 for bad input; 130 on Ctrl-C (finished runs are kept)."""
+    return one_line_errors(
+        fn, interrupted="interrupted (finished runs are kept; --resume goes on)"
+    )
 
 
 @batch_app.command("run")
@@ -109,7 +91,7 @@ def batch_run_cmd(
         summary = {"spec": str(spec), "name": plan.name, "runs": len(plan.runs),
                    "merged": plan.merged, "axes": list(plan.axes)}  # fmt: skip
         if as_json:
-            _print_json(summary)
+            print_json(summary)
         else:
             typer.echo(f"{spec}: {len(plan.runs)} runs over {', '.join(plan.axes) or 'no axes'}")
         return
@@ -123,7 +105,7 @@ def batch_run_cmd(
     finally:
         bar.close()
     if as_json:
-        _print_json(result.to_dict())
+        print_json(result.to_dict())
         return
     typer.echo(
         f"{result.runs} runs ({result.ran} run now, {result.skipped} already done): "
@@ -148,7 +130,7 @@ def batch_report_cmd(
 
     report = batch_report(results, plots=plots)
     if as_json:
-        _print_json(report)
+        print_json(report)
         return
     from rich import box
     from rich.console import Console

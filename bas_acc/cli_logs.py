@@ -8,7 +8,6 @@ when a log violates the headway. Heavy imports happen inside the commands.
 
 from __future__ import annotations
 
-import functools
 import json
 import time
 from collections.abc import Callable
@@ -17,27 +16,10 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc.cli_common import one_line_errors, print_json
 from bas_acc.errors import BasAccError, ConfigError
 
 __all__ = ["inspect_cmd", "check_cmd", "plot_cmd", "export_cmd", "LOG_COMMANDS"]
-
-
-def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """:func:`bas_acc.cli._one_line_errors`, looked up at call time (no import cycle)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from bas_acc.cli import _one_line_errors
-
-        return _one_line_errors(fn)(*args, **kwargs)
-
-    return wrapper
-
-
-def _print_json(obj: Any) -> None:
-    from bas_acc.cli import _print_json as print_json
-
-    print_json(obj)
 
 
 def _warn(log: Any) -> None:
@@ -54,7 +36,7 @@ def _check_options(tau: float | None, min_gap: float | None, grace: float) -> No
         raise ConfigError(f"grace must be >= 0 s, got grace={grace!r}")
 
 
-@_one_line
+@one_line_errors
 def inspect_cmd(
     path: Annotated[Path, typer.Argument(help="an MCAP log", show_default=False)],
     tau: Annotated[
@@ -73,7 +55,7 @@ def inspect_cmd(
     summary["path"] = str(path)
     summary["warnings"] = list(log.warnings)
     if as_json:
-        _print_json(summary)
+        print_json(summary)
         return
     from rich.console import Console
     from rich.table import Table
@@ -101,7 +83,7 @@ def inspect_cmd(
         console.print("configuration: — (the log has no run metadata)")
 
 
-@_one_line
+@one_line_errors
 def check_cmd(
     paths: Annotated[list[Path], typer.Argument(help="MCAP logs", show_default=False)],
     tau: Annotated[
@@ -146,7 +128,7 @@ def check_cmd(
     raise typer.Exit(code)
 
 
-@_one_line
+@one_line_errors
 def plot_cmd(
     paths: Annotated[list[Path], typer.Argument(help="MCAP logs, overlaid", show_default=False)],
     out: Annotated[Path, typer.Option("-o", "--out", help="picture (.png, .pdf, .svg)")],
@@ -168,7 +150,7 @@ def plot_cmd(
     typer.echo(str(out))
 
 
-@_one_line
+@one_line_errors
 def export_cmd(
     path: Annotated[Path, typer.Argument(help="an MCAP log", show_default=False)],
     out: Annotated[Path, typer.Option("-o", "--out", help="table file; events go next to it")],

@@ -9,28 +9,15 @@ Writes ``robustness.csv``, ``robustness.json`` and ``robustness.png`` into ``-o 
 from __future__ import annotations
 
 import datetime as _dt
-import functools
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from bas_acc.cli_common import one_line_errors, print_json
 from bas_acc.progress import LazyProgress
 
 __all__ = ["robustness_cmd"]
-
-
-def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """:func:`bas_acc.cli._one_line_errors`, looked up at call time (no import cycle)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from bas_acc.cli import _one_line_errors
-
-        return _one_line_errors(fn)(*args, **kwargs)
-
-    return wrapper
 
 
 def _table(result: Any) -> None:
@@ -67,7 +54,7 @@ def _table(result: Any) -> None:
         console.print(f"{k}: {v}")
 
 
-@_one_line
+@one_line_errors
 def robustness_cmd(
     amplitudes: Annotated[
         str, typer.Option(help="‖d‖∞ values A1,A2,... in --unit (default M·g on actuator)")
@@ -166,8 +153,6 @@ def robustness_cmd(
                     "json": str(folder / "robustness.json")}  # fmt: skip
     write_json(result, folder / "robustness.json")
     if as_json:
-        from bas_acc.cli import _print_json
-
-        _print_json(result.to_dict())
+        print_json(result.to_dict())
     else:
         _table(result)
