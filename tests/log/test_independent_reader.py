@@ -14,16 +14,14 @@ from __future__ import annotations
 import fcntl
 import json
 import shutil
-import signal
 import subprocess
-import sys
-import textwrap
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from killed_writer import kill, start_child
 from mcap.reader import make_reader
 
 from bas_acc.cosim.run import resolve_run_config, run
@@ -236,45 +234,11 @@ def test_truncated_copy_is_refused_then_repaired(ts_reader, sumo_log, tmp_path):
     assert read_log(broken).counts["/ego/state"] < 3001
 
 
-CHILD = textwrap.dedent(
-    """
-    import sys
-    from bas_acc.log import Recorder
-
-    rec = Recorder(sys.argv[1], {"tau_d": 1.8, "dt": 0.01}).start()
-    i = 0
-    while True:
-        t = i * 0.01
-        rec.record_step(
-            t, ego_x=18.0 * t, ego_v=18.0, ego_a=0.0, ego_F=200.0,
-            lead_id="lead", lead_x=150.0 + 10 * t, lead_v=10.0, lead_a=0.0,
-            D=150.0 - 8 * t, time_headway=1.0, h=1.0, z=0.0, beta=0.0,
-            u=0.0, F_cmd=200.0, a_cmd=0.0, saturated=False,
-            d_actuator=0.0, d_sensor_D=0.0, d_sensor_v=0.0,
-        )
-        if i == 337:  # t = 3.37 s: the chunk opened at 3 s is being written
-            print("paused", flush=True)
-            sys.stdin.readline()
-        i += 1
-    """
-)
-
-
 def test_sigkilled_writer_is_refused_then_repaired(ts_reader, tmp_path):
-    script = tmp_path / "child.py"
-    script.write_text(CHILD)
-    broken = tmp_path / "killed.mcap"
-    proc = subprocess.Popen(
-        [sys.executable, str(script), str(broken)],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-        cwd=REPO,
-    )
+    proc, broken = start_child(tmp_path, pause_at=337)  # t = 3.37 s: the chunk from 3 s is open
     try:
-        assert proc.stdout.readline() == "paused\n"
+        assert proc.stdout.readline() == "3.37\n"
     finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
+        kill(proc)
     check_repair(ts_reader, broken)
     assert read_log(broken).counts["/ego/state"] == 301  # up to the chunk closed at t = 3 s
