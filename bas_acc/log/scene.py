@@ -33,8 +33,15 @@ def zone_color(h: float | None, zone_length: float) -> tuple[float, float, float
         return (0.0, 1.0, 0.0)
     if not math.isfinite(h):
         return (0.5, 0.5, 0.5) if math.isnan(h) else ((0.0, 1.0, 0.0) if h > 0 else (1.0, 0.0, 0.0))
-    s = min(max(h / max(zone_length, 1.0), 0.0), 1.0)
-    return (min(1.0, 2.0 * (1.0 - s)), min(1.0, 2.0 * s), 0.0)
+    # s = clip(h / max(zone_length, 1), 0, 1), written out: called at 10 Hz in the hot loop
+    s = h / zone_length if zone_length > 1.0 else h
+    if s <= 0.0:
+        return (1.0, 0.0, 0.0)
+    if s >= 1.0:
+        return (0.0, 1.0, 0.0)
+    r = 2.0 * (1.0 - s)
+    g = 2.0 * s
+    return (r if r < 1.0 else 1.0, g if g < 1.0 else 1.0, 0.0)
 
 
 _pack_double = struct.Struct("<d").pack
@@ -152,14 +159,81 @@ def encode_scene(
     (``tau_d·ego_v`` long, coloured by ``h`` [m]) and ``lead`` (box ahead of its
     rear bumper ``lead_x`` [m]), which is deleted while there is no lead.
     Non-finite positions leave that entity out. Encoded by hand into
-    pre-cut templates (about 5× faster than building foxglove-sdk's message
+    pre-cut templates (about 15× faster than building foxglove-sdk's message
     objects); ``tests/log`` decodes it against the SDK's encoding.
     """
+    if not (
+        lead_x is not None
+        and math.isfinite(lead_x)
+        and math.isfinite(ego_x)
+        and math.isfinite(ego_v)
+    ):
+        return _encode_general(t_ns, ego_x, ego_v, lead_x, h, tau_d)
+    # the common case, both vehicles present: one struct.pack per stamp length
+    stamp = _stamp(t_ns)
+    layout = _LAYOUTS.get(len(stamp))
+    if layout is None:
+        layout = _LAYOUTS[len(stamp)] = _layout(len(stamp))
+    pack, ego_head, zone_head, lead_head = layout
+    zone = tau_d * ego_v if ego_v > 0.0 else 0.0
+    r, g, b = zone_color(h, zone)
+    e, z, ld = _EGO, _ZONE, _LEAD
+    return pack(
+        ego_head, stamp, e[0], ego_x - 0.5 * VEHICLE_LENGTH, e[1],
+        zone_head, stamp, z[0], ego_x + 0.5 * zone, z[1], zone, z[2], r, z[3], g, z[4], b, z[5],
+        lead_head, stamp, ld[0], lead_x + 0.5 * VEHICLE_LENGTH, ld[1],
+    )  # fmt: skip
+
+
+_STAMPS: dict[int, bytes] = {}  # varints of recent sec / nsec values (scenes repeat them)
+
+
+def _cached_varint(n: int) -> bytes:
+    out = _STAMPS.get(n)
+    if out is None:
+        out = _varint(n)
+        if len(_STAMPS) < 4096:
+            _STAMPS[n] = out
+    return out
+
+
+def _stamp(t_ns: int) -> bytes:
+    """Timestamp fields {sec, nsec} of ``t_ns`` (zeros left out, as proto3 encoders do)."""
     sec, nsec = divmod(t_ns, 1_000_000_000)
-    stamp = b"" if sec == 0 else b"\x08" + _varint(sec)
+    stamp = b"" if sec == 0 else b"\x08" + _cached_varint(sec)
     if nsec:
-        stamp += b"\x10" + _varint(nsec)
-    timestamp = _field(1, stamp)
+        stamp += b"\x10" + _cached_varint(nsec)
+    return stamp
+
+
+_LAYOUTS: dict[int, tuple[Callable[..., bytes], bytes, bytes, bytes]] = {}
+
+
+def _layout(n_stamp: int) -> tuple[Callable[..., bytes], bytes, bytes, bytes]:
+    """The ego, zone, lead update for a stamp of ``n_stamp`` bytes: packer and entity heads."""
+    timestamp_len = 2 + n_stamp  # key, length, stamp
+
+    def head(pieces: list[bytes]) -> bytes:
+        body = sum(len(p) for p in pieces) + 8 * (len(pieces) - 1)
+        return _LD[2] + _varint(timestamp_len + body) + _LD[1] + _LEN[n_stamp]
+
+    heads = [head(_EGO), head(_ZONE), head(_LEAD)]
+    fmt = "<"
+    for h, pieces in zip(heads, (_EGO, _ZONE, _LEAD), strict=True):
+        fmt += f"{len(h)}s{n_stamp}s" + "d".join(f"{len(p)}s" for p in pieces)
+    return (struct.Struct(fmt).pack, *heads)  # type: ignore[return-value]
+
+
+def _encode_general(
+    t_ns: int,
+    ego_x: float,
+    ego_v: float,
+    lead_x: float | None,
+    h: float | None,
+    tau_d: float,
+) -> bytes:
+    """:func:`encode_scene` for every case: a missing lead, non-finite values."""
+    timestamp = _field(1, _stamp(t_ns))
     pack = _pack_double
     out = b""
     lead = b""

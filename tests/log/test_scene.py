@@ -20,6 +20,8 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from bas_acc.log import SCENE_TOPIC, Recorder
@@ -233,3 +235,23 @@ def sdk_scene(t_ns, ego_x, ego_v, lead_x, h, tau):
     else:
         deletions = [SceneEntityDeletion(timestamp=ts, id="lead")]
     return SceneUpdate(deletions=deletions, entities=entities)
+
+
+finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    t_ns=st.integers(min_value=0, max_value=10**14),
+    ego_x=finite,
+    ego_v=st.floats(min_value=-1.0, max_value=60.0),
+    lead_x=finite,
+    h=st.one_of(st.none(), finite),
+    tau=st.floats(min_value=0.1, max_value=5.0),
+)
+def test_one_pack_layout_equals_the_general_encoder(t_ns, ego_x, ego_v, lead_x, h, tau):
+    # the two-vehicle case is packed in one call; it must give the general encoder's bytes
+    from bas_acc.log.scene import _encode_general
+
+    args = (t_ns, ego_x, ego_v, lead_x, h, tau)
+    assert encode_scene(*args) == _encode_general(*args)
