@@ -71,7 +71,11 @@ class Controller(Protocol):
         """Return the command for the next ``dt`` [s]."""
 
     def internal_state(self) -> dict[str, float | None]:
-        """Return the internal state for logging, at least ``z`` and ``beta`` (or ``None``)."""
+        """Return the internal state for logging, at least ``z`` and ``beta`` (or ``None``).
+
+        A controller may also define ``barrier_state() -> (z, beta)``, the same two
+        values without building a dict; the loop calls it every step when present.
+        """
 
 
 def command_from_force(

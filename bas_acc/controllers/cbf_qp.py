@@ -214,6 +214,10 @@ class CBFQP:
         saturated = a_w >= self._a_max - 1e-6 or a_w <= self._a_min + 1e-6
         return command_from_force(obs, a_w * M, dt, self.params, saturated=saturated)
 
+    def barrier_state(self) -> tuple[None, None]:
+        """``(z, beta)``: no barrier state."""
+        return None, None
+
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z``, ``beta`` (None: no barrier state), the CBF's ``h`` [m], ``delta``, ``V``.
 

@@ -111,6 +111,10 @@ class IDM:
         self._a = a
         return command_from_acceleration(obs, a, dt, self.params)
 
+    def barrier_state(self) -> tuple[None, None]:
+        """``(z, beta)``: no barrier state."""
+        return None, None
+
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` (None: no barrier) and ``a_idm`` [m/s²]."""
         return {"z": None, "beta": None, "a_idm": self._a}

@@ -27,6 +27,10 @@ class Observer:
         """Return a zero force-rate command (the world drives the follower)."""
         return Command(u=0.0, F=observation.F, a_cmd=observation.a_f)
 
+    def barrier_state(self) -> tuple[None, None]:
+        """``(z, beta)``: no barrier state."""
+        return None, None
+
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` as None (no barrier)."""
         return {"z": None, "beta": None}

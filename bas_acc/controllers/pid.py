@@ -92,6 +92,10 @@ class PID:
         F_next = obs.F + u * dt
         return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
 
+    def barrier_state(self) -> tuple[None, None]:
+        """``(z, beta)``: no barrier state."""
+        return None, None
+
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` (None: no barrier), ``h`` [m] and ``integral_e`` [m]."""
         return {"z": None, "beta": None, "h": self._h, "integral_e": self.integral_e}

@@ -508,21 +508,24 @@ class PIDB:
         return Command(u=u, F=F_target, a_cmd=acceleration(obs.v_f, F_target, p), saturated=True)
 
     # ------------------------------------------------------------------ log
+    def barrier_state(self) -> tuple[float | None, float | None]:
+        """``(z, beta)`` as in :meth:`internal_state`, for the per-step log."""
+        z = None if (self.diverged or self.recovering) else self._z
+        if not self._has_lead:
+            return z, 0.0
+        h = self._h
+        return z, (1.0 / h if h > 0 else None)
+
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z``, ``beta`` [1/m], ``h`` [m], ``integral_e`` [m], ``beta0``, ``diverged``.
 
         ``z`` is None once the barrier state diverged; ``beta`` is 0 on a free road.
         """
-        if self._has_lead:
-            beta = 1.0 / self._h if self._h > 0 else None
-            h: float | None = self._h
-        else:
-            beta = 0.0
-            h = None
+        z, beta = self.barrier_state()
         out: dict[str, float | None] = {
-            "z": None if (self.diverged or self.recovering) else self._z,
+            "z": z,
             "beta": beta,
-            "h": h,
+            "h": self._h if self._has_lead else None,
             "integral_e": self.integral_e,
             "beta0": self.beta0,
             "diverged": 1.0 if self.diverged else 0.0,

@@ -121,7 +121,13 @@ def simulate(
     a_f = snap.ego_a if follower_driven_by_world else acceleration(snap.ego_v, fs.F, params)
     obs = observation(snap, fs.F, a_f, d)
     controller.reset(obs)
-    state_of = controller.internal_state
+    barrier_of = getattr(controller, "barrier_state", None)
+    if barrier_of is None:  # a controller with internal_state() only
+
+        def barrier_of() -> tuple[float | None, float | None]:
+            s = controller.internal_state()
+            return s.get("z"), s.get("beta")
+
     step = 0
     prev_lead_id = snap.lead.id if snap.lead is not None else None
     while True:
@@ -146,7 +152,7 @@ def simulate(
         else:
             h = th = None
         if record is not None:
-            bas = state_of()
+            z, beta = barrier_of()
             if lead is not None:
                 lead_id, lead_x, lead_v, lead_a = lead
             else:
@@ -154,7 +160,7 @@ def simulate(
             # positional, in Recorder.record_step's order (a keyword call costs ~0.7 µs)
             record(
                 t, snap.ego_x, v, a_f, fs.F, lead_id, lead_x, lead_v, lead_a, D, th, h,
-                bas.get("z"), bas.get("beta"), u, cmd.F, cmd.a_cmd, cmd.saturated, d[0], d[1], d[2],
+                z, beta, u, cmd.F, cmd.a_cmd, cmd.saturated, d[0], d[1], d[2],
             )  # fmt: skip
         if snap.ended is not None:
             reason = snap.ended

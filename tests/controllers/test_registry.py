@@ -118,3 +118,28 @@ def test_reciprocal_bas_substeps_when_stiff():
     # logistic closed form
     exact = h / (1.0 + (h / 10.0 - 1.0) * math.exp(-gamma * 0.01))
     assert y == pytest.approx(exact, rel=1e-4)
+
+
+@pytest.mark.parametrize("name", ["pidb", "pid", "cbf-qp", "idm"])
+def test_barrier_state_is_internal_states_z_and_beta(name):
+    # the loop logs barrier_state() every step; it must say what internal_state() says,
+    # through approach, a lead change, a free road and a cut-in inside the unsafe set
+    c = make_controller(name)
+    observations = [
+        Observation(t=0.0, v_f=18.0, a_f=0.0, F=resistance(18.0), D=150.0, v_l=10.0, lead_id="a"),
+        Observation(t=0.01, v_f=18.0, a_f=-0.1, F=resistance(18.0), D=149.9, v_l=10.0, lead_id="a"),
+        Observation(t=0.02, v_f=18.0, a_f=-0.1, F=resistance(18.0), D=60.0, v_l=15.0, lead_id="b"),
+        Observation(t=0.03, v_f=18.0, a_f=-0.1, F=resistance(18.0)),
+        Observation(t=0.04, v_f=18.0, a_f=-0.2, F=resistance(18.0), D=10.0, v_l=12.0, lead_id="c"),
+        Observation(t=0.05, v_f=17.9, a_f=-3.0, F=0.0, D=10.1, v_l=12.0, lead_id="c"),
+    ]
+    c.reset(observations[0])
+    kinds = set()
+    for obs in observations:
+        c.step(obs, 0.01)
+        state = c.internal_state()
+        assert c.barrier_state() == (state["z"], state["beta"])
+        z, beta = state["z"], state["beta"]
+        kinds.add("free road" if beta == 0.0 else "no z" if z is None else "z")
+    if name == "pidb":  # a finite z, a free road (beta 0), a cut-in inside h <= 0 (z None)
+        assert kinds == {"z", "free road", "no z"}
