@@ -384,8 +384,14 @@ class PIDB:
         elif self.recovering:
             pass
         elif obs.D is not None:
-            h = self._safety(obs.D, obs)
-            hdot = self._lf_h(obs)
+            if self.braking_decel is None:  # _safety and _lf_h written out (the hot path)
+                h = obs.D - self.tau_d * obs.v_f
+                hdot = (
+                    (obs.v_l if obs.v_l is not None else obs.v_f) - obs.v_f - self.tau_d * obs.a_f
+                )
+            else:
+                h = self._safety(obs.D, obs)
+                hdot = self._lf_h(obs)
             if not h > 0.0:
                 self.diverged = True
             elif self.barrier_mode is BarrierMode.COMPUTED:
@@ -420,9 +426,7 @@ class PIDB:
         if not math.isfinite(F_next):
             self.diverged = True
             return self._emergency(obs, dt)
-        return Command(
-            u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params), saturated=saturated
-        )
+        return Command(u, F_next, acceleration(obs.v_f, F_next, self.params), saturated)
 
     def _z_feedback(self, dt: float) -> float:
         """Barrier state used in the feedback: z at t, or predicted to t + dt/2.

@@ -54,15 +54,8 @@ class AnalyticWorld:
     def observe(self) -> WorldSnapshot:
         """Current state; the gap is exact."""
         D = self._x_l - self._x_f
-        return WorldSnapshot(
-            t=self._t,
-            ego_x=self._x_f,
-            ego_v=self._v_f,
-            ego_a=self._a_f,
-            lead=LeadSnapshot(self.lead_id, self._x_l, self._v_l, self._a_l),
-            D=D,
-            ended=self._ended,
-        )
+        lead = LeadSnapshot(self.lead_id, self._x_l, self._v_l, self._a_l)
+        return WorldSnapshot(self._t, self._x_f, self._v_f, self._a_f, lead, D, self._ended)
 
     def apply(self, follower: FollowerState | None) -> None:
         """Take the follower state the loop integrated for the end of this step."""

@@ -105,17 +105,9 @@ def simulate(
     ) -> Observation:
         lead = s.lead
         if lead is None or s.D is None:
-            return Observation(t=s.t - t0, v_f=s.ego_v + d[2], a_f=a, F=F)
-        return Observation(
-            t=s.t - t0,
-            v_f=s.ego_v + d[2],
-            a_f=a,
-            F=F,
-            D=s.D + d[1],
-            v_l=lead.v,
-            a_l=lead.a,
-            lead_id=lead.id,
-        )
+            return Observation(s.t - t0, s.ego_v + d[2], a, F)
+        # positional, in field order: t, v_f, a_f, F, D, v_l, a_l, lead_id (built every step)
+        return Observation(s.t - t0, s.ego_v + d[2], a, F, s.D + d[1], lead.v, lead.a, lead.id)
 
     d = sample(0.0) if sample else zero
     a_f = snap.ego_a if follower_driven_by_world else acceleration(snap.ego_v, fs.F, params)
