@@ -3,7 +3,7 @@
 (a) floor: the recorder's messages (6 JSON per step + /scene at 10 Hz), encoded
     before the clock starts, straight through foxglove-sdk's MCAP writer with the
     recorder's options and 1-s flushes (``bas_acc.log.floor.write_floor``);
-(b) the same run through ``Recorder.record_step`` (encoding included);
+(b) the same run through ``Recorder.record`` (encoding included; the loop's call);
 (c) the same pre-encoded messages through the pure-Python ``mcap`` writer.
 
 Runs are interleaved and repeated; the minimum is the least noisy figure on a
@@ -104,7 +104,7 @@ def main() -> None:
           "µs/step min (median), file size")  # fmt: skip
     labels = {
         "floor": "(a) floor: foxglove-sdk writer, pre-encoded",
-        "recorder": "(b) Recorder.record_step",
+        "recorder": "(b) Recorder.record",
         "mcap_python": "(c) pure-Python mcap writer, pre-encoded, zstd",
     }
     for name, label in labels.items():

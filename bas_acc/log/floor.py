@@ -8,6 +8,7 @@ uses. The recorder's cost is judged against it (``bench/loop_writer.py``).
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import time
@@ -139,14 +140,19 @@ def write_floor(
 def write_recorder(
     path: str | os.PathLike[str], n_steps: int, dt: float = DT, compression: str = "zstd"
 ) -> float:
-    """Write the same ``n_steps`` through :meth:`Recorder.record_step`; return µs per step."""
+    """Write the same ``n_steps`` through the :class:`Recorder`; return µs per step.
+
+    Steps go through :meth:`Recorder.record`, the positional form the
+    co-simulation loop calls (``record_step``'s keywords cost ~0.7 µs more).
+    """
     steps = list(synthetic_steps(min(n_steps, _PREBUILT_STEPS), dt))
     times = [i * dt for i in range(n_steps)]
     n_pre = len(steps)
-    kwargs = [{k: v for k, v in s.items() if k != "t"} for s in steps]
+    order = list(inspect.signature(Recorder.record).parameters)[2:]  # after self, t
+    rows = [tuple(s[k] for k in order) for s in steps]
     t0 = time.perf_counter()
     with Recorder(path, {"dt": dt, "tau_d": DEFAULT_TAU_D}, compression=compression) as rec:
-        record_step = rec.record_step
+        record = rec.record
         for i in range(n_steps):
-            record_step(times[i], **kwargs[i % n_pre])  # type: ignore[arg-type]
+            record(times[i], *rows[i % n_pre])  # type: ignore[arg-type]
     return (time.perf_counter() - t0) / n_steps * 1e6
