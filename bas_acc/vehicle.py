@@ -65,7 +65,8 @@ def resistance(v: float, params: VehicleParams = PAPER_VEHICLE) -> float:
 
 def acceleration(v: float, F: float, params: VehicleParams = PAPER_VEHICLE) -> float:
     """Follower acceleration [m/s²] for wheel force ``F`` [N] at speed ``v`` [m/s]."""
-    return (F - resistance(v, params)) / params.M
+    p = params  # resistance() written out: called several times per control step
+    return (F - (p.f0 + p.f1 * v + p.f2 * v * v)) / p.M
 
 
 def force_for_acceleration(v: float, a: float, params: VehicleParams = PAPER_VEHICLE) -> float:
