@@ -9,7 +9,7 @@
 Reports the real-time factor with logging (target ≥ 500×) and the recorder's
 cost inside the run, (with − without logging), against the floor (target ≤ 1.3×).
 Runs are interleaved and repeated; the minimum is the least noisy figure on a
-shared machine. Usage: ``python bench/loop.py [--repeats 7]``
+shared machine. Usage: ``python bench/loop.py [--repeats 11]``
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ DURATION = 100.0  # [s]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=11)
     args = ap.parse_args()
     logged = resolve_run_config(world="analytic", duration=DURATION)
     bare = resolve_run_config(world="analytic", duration=DURATION, record=False)

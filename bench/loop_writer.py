@@ -9,7 +9,7 @@
 Runs are interleaved and repeated; the minimum is the least noisy figure on a
 shared machine, the median is printed too. Usage::
 
-    python bench/loop_writer.py [--steps 10000] [--repeats 5] [--compression zstd|lz4|none]
+    python bench/loop_writer.py [--steps 10000] [--repeats 11] [--compression zstd|lz4|none]
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def main() -> None:
     """Print µs/step for (a), (b), (c) and the ratio (b)/(a)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=10_000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=11)
     parser.add_argument("--compression", choices=["zstd", "lz4", "none"], default="zstd")
     args = parser.parse_args()
     runs: dict[str, list[float]] = {"floor": [], "recorder": [], "mcap_python": []}
