@@ -19,6 +19,7 @@ __all__ = [
     "Controller",
     "command_from_force",
     "command_from_acceleration",
+    "no_barrier_state",
 ]
 
 
@@ -76,6 +77,14 @@ class Controller(Protocol):
         A controller may also define ``barrier_state() -> (z, beta)``, the same two
         values without building a dict; the loop calls it every step when present.
         """
+
+
+def no_barrier_state(_controller: object) -> tuple[None, None]:
+    """``barrier_state`` of a controller without a barrier: ``(z, beta) = (None, None)``.
+
+    Bind it in the class body: ``barrier_state = no_barrier_state``.
+    """
+    return None, None
 
 
 def command_from_force(

@@ -35,7 +35,12 @@ from enum import StrEnum
 import numpy as np
 
 from bas_acc.controllers._common import check_positive
-from bas_acc.controllers.base import Command, Observation, command_from_force
+from bas_acc.controllers.base import (
+    Command,
+    Observation,
+    command_from_force,
+    no_barrier_state,
+)
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, resistance
 
@@ -214,9 +219,7 @@ class CBFQP:
         saturated = a_w >= self._a_max - 1e-6 or a_w <= self._a_min + 1e-6
         return command_from_force(obs, a_w * M, dt, self.params, saturated=saturated)
 
-    def barrier_state(self) -> tuple[None, None]:
-        """``(z, beta)``: no barrier state."""
-        return None, None
+    barrier_state = no_barrier_state
 
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z``, ``beta`` (None: no barrier state), the CBF's ``h`` [m], ``delta``, ``V``.

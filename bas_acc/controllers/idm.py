@@ -16,7 +16,12 @@ import math
 from dataclasses import dataclass
 
 from bas_acc.controllers._common import check_positive
-from bas_acc.controllers.base import Command, Observation, command_from_acceleration
+from bas_acc.controllers.base import (
+    Command,
+    Observation,
+    command_from_acceleration,
+    no_barrier_state,
+)
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams
 
@@ -111,9 +116,7 @@ class IDM:
         self._a = a
         return command_from_acceleration(obs, a, dt, self.params)
 
-    def barrier_state(self) -> tuple[None, None]:
-        """``(z, beta)``: no barrier state."""
-        return None, None
+    barrier_state = no_barrier_state
 
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` (None: no barrier) and ``a_idm`` [m/s²]."""

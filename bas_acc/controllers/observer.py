@@ -6,7 +6,7 @@
 
 from __future__ import annotations
 
-from bas_acc.controllers.base import Command, Observation
+from bas_acc.controllers.base import Command, Observation, no_barrier_state
 
 __all__ = ["Observer"]
 
@@ -27,9 +27,7 @@ class Observer:
         """Return a zero force-rate command (the world drives the follower)."""
         return Command(u=0.0, F=observation.F, a_cmd=observation.a_f)
 
-    def barrier_state(self) -> tuple[None, None]:
-        """``(z, beta)``: no barrier state."""
-        return None, None
+    barrier_state = no_barrier_state
 
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` as None (no barrier)."""

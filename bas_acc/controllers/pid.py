@@ -12,7 +12,7 @@ It regulates the speed to ``v_d`` whatever is ahead, so in the paper scenario
 from __future__ import annotations
 
 from bas_acc.controllers._common import check_positive
-from bas_acc.controllers.base import Command, Observation
+from bas_acc.controllers.base import Command, Observation, no_barrier_state
 from bas_acc.controllers.pidb import K2, parse_gains
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration
@@ -92,9 +92,7 @@ class PID:
         F_next = obs.F + u * dt
         return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
 
-    def barrier_state(self) -> tuple[None, None]:
-        """``(z, beta)``: no barrier state."""
-        return None, None
+    barrier_state = no_barrier_state
 
     def internal_state(self) -> dict[str, float | None]:
         """Return ``z`` and ``beta`` (None: no barrier), ``h`` [m] and ``integral_e`` [m]."""
