@@ -70,3 +70,30 @@ def test_analytic_world_contract():
         assert isinstance(a.D, float) and a.D == 150.0
     w.close()  # twice is fine
     assert PAPER_VEHICLE.M == 1650.0
+
+
+class HoldForceWithState(HoldForce):
+    """HoldForce that reports a made-up barrier state through internal_state() only."""
+
+    def step(self, observation: Observation, dt: float) -> Command:
+        self._seen = (observation.t, observation.D)
+        return super().step(observation, dt)
+
+    def internal_state(self):
+        t, D = self._seen
+        return {"z": 2.0 * t, "beta": 1.0 / D, "other": 3.0}
+
+
+def test_a_controller_without_barrier_state_is_logged_from_internal_state(tmp_path):
+    # barrier_state() is optional: without it the loop logs internal_state()'s z and beta
+    from bas_acc.log import Recorder, read_log
+
+    assert not hasattr(HoldForceWithState(), "barrier_state")
+    world = AnalyticWorld(initial=(10, 18, 150), dt=0.01)
+    with Recorder(tmp_path / "run.mcap", {"tau_d": 1.8}) as rec:
+        res = simulate(world, HoldForceWithState(), duration=2.0, tau_d=1.8, recorder=rec)
+    log = read_log(tmp_path / "run.mcap")
+    bas, gap = log.topic("/acc/bas"), log.topic("/acc/gap")
+    assert res.steps == 200 and len(bas["t"]) == 201
+    assert bas["z"] == pytest.approx(2.0 * bas["t"], abs=1e-12)
+    assert bas["beta"] == pytest.approx(1.0 / gap["D"], rel=1e-12)
