@@ -53,10 +53,6 @@ class RunResult:
     events: list[dict] = field(default_factory=list)
 
 
-def _finite(x: float | None) -> bool:
-    return x is not None and math.isfinite(x)
-
-
 def simulate(
     world: World,
     controller: Controller,
