@@ -34,6 +34,17 @@ __all__ = [
 ]
 
 
+def _num(x: float) -> str:
+    """``x`` as the shortest text that parses back to the same float ("20" for 20.0)."""
+    text = repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _nums(xs: tuple[float, ...]) -> str:
+    """A list field of the text form: numbers joined by ";"."""
+    return ";".join(_num(x) for x in xs)
+
+
 class LeadProfile:
     """Base class: ``speed_accel(t) -> (v, a)`` and a text ``spec`` for logging."""
 
@@ -56,7 +67,7 @@ class Constant(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"constant(v={self.v:g})"
+        return f"constant(v={_num(self.v)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Constant speed, zero acceleration."""
@@ -84,9 +95,7 @@ class Steps(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        ts = ";".join(f"{x:g}" for x in self.t)
-        vs = ";".join(f"{x:g}" for x in self.v)
-        return f"steps(t={ts}, v={vs}, accel={self.accel:g})"
+        return f"steps(t={_nums(self.t)}, v={_nums(self.v)}, accel={_num(self.accel)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Ramp from one speed to the next at ``accel`` after each step time."""
@@ -122,7 +131,7 @@ class Sinusoid(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"sinusoid(mean={self.mean:g}, amp={self.amp:g}, period={self.period:g})"
+        return f"sinusoid(mean={_num(self.mean)}, amp={_num(self.amp)}, period={_num(self.period)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Sinusoidal speed and its derivative."""
@@ -150,8 +159,8 @@ class Brake(LeadProfile):
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
         return (
-            f"brake(v={self.v:g}, decel={self.decel:g}, at={self.at:g}, hold={self.hold:g}, "
-            f"accel={self.accel:g})"
+            f"brake(v={_num(self.v)}, decel={_num(self.decel)}, at={_num(self.at)}, "
+            f"hold={_num(self.hold)}, accel={_num(self.accel)})"
         )
 
     def speed_accel(self, t: float) -> tuple[float, float]:
@@ -190,9 +199,7 @@ class Piecewise(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        ts = ";".join(f"{x:g}" for x in self.times)
-        vs = ";".join(f"{x:g}" for x in self.speeds)
-        return f"piecewise(t={ts}, v={vs})"
+        return f"piecewise(t={_nums(self.times)}, v={_nums(self.speeds)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Linear interpolation; constant before the first and after the last breakpoint."""

@@ -3,10 +3,20 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from bas_acc.errors import ConfigError
-from bas_acc.lead.scripted import Brake, Cycle, Sinusoid, Steps, parse_lead_profile
+from bas_acc.lead.scripted import (
+    Brake,
+    Constant,
+    Cycle,
+    Piecewise,
+    Sinusoid,
+    Steps,
+    parse_lead_profile,
+)
 
 
 def test_brake_distance_matches_closed_form():
@@ -77,3 +87,24 @@ def test_spec_round_trips():
         p = parse_lead_profile(spec)
         assert parse_lead_profile(p.spec) == p
     assert math.isclose(parse_lead_profile("constant").v0(), 10.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(min_value=0.001, max_value=1e4), min_size=2, max_size=5, unique=True),
+    st.lists(st.floats(min_value=0.0, max_value=60.0), min_size=6, max_size=6),
+    st.floats(min_value=1e-3, max_value=20.0),
+)
+def test_spec_round_trips_every_float(times, speeds, x):
+    # the text form is logged as the resolved run configuration: it must give back the
+    # very profile, not one rounded to a few digits
+    times = sorted(times)
+    profiles = [
+        Steps(t=tuple(times), v=tuple(speeds[: len(times) + 1]), accel=x),
+        Piecewise(times=(0.0, *times), speeds=tuple(speeds[: len(times) + 1])),
+        Sinusoid(mean=speeds[0] + x, amp=x, period=times[-1]),
+        Brake(v=speeds[0], decel=x, at=times[0], hold=times[-1], accel=x),
+        Constant(v=speeds[1]),
+    ]
+    for p in profiles:
+        assert parse_lead_profile(p.spec) == p, p.spec
