@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bas_acc.errors import ConfigError
-from bas_acc.lead.scripted import LeadProfile
+from bas_acc.lead.scripted import LeadProfile, number_text
 from bas_acc.vehicle import PAPER_VEHICLE
 
 __all__ = [
@@ -68,10 +68,6 @@ _CHANNEL_CODE = {Channel.ACTUATOR: 1, Channel.ACTUATOR_FORCE: 2, Channel.SENSOR_
 
 
 # ---------------------------------------------------------------------------- shapes
-
-
-def _fmt(x: float) -> str:
-    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
 
 
 class _Params:
@@ -107,7 +103,8 @@ class _Params:
     @property
     def spec(self) -> str:
         """Canonical text form (parses back to an equal object)."""
-        return f"{self.name}(" + ", ".join(f"{k}={_fmt(v)}" for k, v in self.params().items()) + ")"
+        args = ", ".join(f"{k}={number_text(v)}" for k, v in self.params().items())
+        return f"{self.name}({args})"
 
 
 class Shape(_Params):
@@ -266,7 +263,7 @@ class Pulse(Shape):
         super().__post_init__()
         if self.width > self.period:
             raise ConfigError(
-                f"disturbance pulse width must be in (0, period={_fmt(self.period)}], "
+                f"disturbance pulse width must be in (0, period={number_text(self.period)}], "
                 f"got width={self.width!r}"
             )
 

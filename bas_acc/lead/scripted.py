@@ -34,15 +34,14 @@ __all__ = [
 ]
 
 
-def _num(x: float) -> str:
-    """``x`` as the shortest text that parses back to the same float ("20" for 20.0)."""
-    text = repr(float(x))
-    return text[:-2] if text.endswith(".0") else text
+def number_text(x: float) -> str:
+    """``x`` in a text form (``%g`` where that is exact, else repr): parses back to ``x``."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
 
 
 def _nums(xs: tuple[float, ...]) -> str:
     """A list field of the text form: numbers joined by ";"."""
-    return ";".join(_num(x) for x in xs)
+    return ";".join(number_text(x) for x in xs)
 
 
 class LeadProfile:
@@ -67,7 +66,7 @@ class Constant(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"constant(v={_num(self.v)})"
+        return f"constant(v={number_text(self.v)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Constant speed, zero acceleration."""
@@ -95,7 +94,7 @@ class Steps(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"steps(t={_nums(self.t)}, v={_nums(self.v)}, accel={_num(self.accel)})"
+        return f"steps(t={_nums(self.t)}, v={_nums(self.v)}, accel={number_text(self.accel)})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Ramp from one speed to the next at ``accel`` after each step time."""
@@ -131,7 +130,8 @@ class Sinusoid(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"sinusoid(mean={_num(self.mean)}, amp={_num(self.amp)}, period={_num(self.period)})"
+        mean, amp, period = (number_text(x) for x in (self.mean, self.amp, self.period))
+        return f"sinusoid(mean={mean}, amp={amp}, period={period})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Sinusoidal speed and its derivative."""
@@ -158,10 +158,10 @@ class Brake(LeadProfile):
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return (
-            f"brake(v={_num(self.v)}, decel={_num(self.decel)}, at={_num(self.at)}, "
-            f"hold={_num(self.hold)}, accel={_num(self.accel)})"
+        v, decel, at, hold, accel = (
+            number_text(x) for x in (self.v, self.decel, self.at, self.hold, self.accel)
         )
+        return f"brake(v={v}, decel={decel}, at={at}, hold={hold}, accel={accel})"
 
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Piecewise-linear speed: cruise, brake, stand still, accelerate back to ``v``."""
