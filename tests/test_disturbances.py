@@ -5,7 +5,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
@@ -72,15 +72,22 @@ def samples(ds, t):
 
 @FAST
 @given(spec=channel_specs(), seed=seeds)
+@example(  # found by hypothesis in CI: over the float sum by 5e-12 at 3.3e4
+    spec="actuator:gauss(sigma=7532.0, clip=28972.062748292254, hold=0.001)+bias(value=3796.0)"
+    "+gauss(sigma=1.0, clip=1.1605961890672916, hold=0.001)",
+    seed=0,
+)
 def test_realized_sup_never_exceeds_declared_sup_norm(spec, seed):
     ds = make_disturbance([spec], seed=seed, dt=0.01)
     (channel,) = ds.sup_norms()
     slot = {"actuator": 0, "sensor_D": 1, "sensor_v": 2}[channel]
     d = realize(ds, GRID, [seed])[channel][0]
-    assert np.max(np.abs(d)) <= ds.sup_norms()[channel] + 1e-12
+    # the terms are summed in floating point: allow rounding relative to the size (a sum
+    # near 3e4 is off by more than 1e-12 after three additions)
+    assert np.max(np.abs(d)) <= ds.sup_norms()[channel] * (1 + 1e-12) + 1e-12
     # the scalar path too, on a coarser grid
     s = samples(ds, GRID[::37])[:, slot]
-    assert np.max(np.abs(s)) <= ds.describe()[0]["sup_norm"] + 1e-12
+    assert np.max(np.abs(s)) <= ds.describe()[0]["sup_norm"] * (1 + 1e-12) + 1e-12
 
 
 @FAST
@@ -197,9 +204,10 @@ def test_hold_zero_means_one_draw_per_control_step():
     assert ds.describe()[0]["terms"][0]["hold"] == 0.02
     d = [ds.sample(k * 0.02)[0] for k in range(200)]
     assert len(set(d)) == 200
-    assert make_disturbance(["actuator:uniform(amp=1)"], seed=3).describe()[0]["terms"][0][
-        "hold"
-    ] == 0.01  # DEFAULT_DT without a dt
+    assert (
+        make_disturbance(["actuator:uniform(amp=1)"], seed=3).describe()[0]["terms"][0]["hold"]
+        == 0.01
+    )  # DEFAULT_DT without a dt
 
 
 # ------------------------------------------------------------------ realize
