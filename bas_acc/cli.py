@@ -7,16 +7,17 @@ JSON object on stdout. Heavy imports happen inside the commands so that
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from bas_acc.cli_batch import batch_app
-from bas_acc.cli_common import one_line_errors, print_json
+from bas_acc.cli_common import one_line_errors, print_json, run_app
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
 from bas_acc.cli_robustness import robustness_cmd
-from bas_acc.errors import ConfigError
+from bas_acc.errors import ConfigError, ConfigWarning
 from bas_acc.progress import LazyProgress
 
 __all__ = ["app", "main"]
@@ -71,6 +72,35 @@ def _summary_table(summary: dict[str, Any], title: str) -> None:
     Console().print(table)
 
 
+def _unlogged_summary(outcome: Any) -> dict[str, Any]:
+    """What a run without a log can say: how it ended and its events (the rest is unknown)."""
+    events = outcome.result.events
+    starts = [
+        e["t"] for e in events if e["kind"] == "violation" and e["detail"].get("state") == "start"
+    ]
+    total = sum(
+        e["detail"].get("duration", 0.0)
+        for e in events
+        if e["kind"] == "violation" and e["detail"].get("state") in ("end", "open")
+    )
+    return {
+        "duration_s": outcome.result.t_end,
+        "end_reason": outcome.result.reason,
+        "min_h_m": None,
+        "min_time_headway_s": None,
+        "violations": {
+            "count": len(starts),
+            "first_t_s": starts[0] if starts else None,
+            "total_s": round(total, 9),
+        },
+        "collisions": sum(1 for e in events if e["kind"] == "collision"),
+        "max_abs_z": None,
+        "max_abs_accel_g": None,
+        "config": outcome.config.to_dict(),
+        "path": None,
+    }
+
+
 @app.command()
 @one_line_errors
 def run(
@@ -102,12 +132,14 @@ def run(
     seed: Annotated[int | None, typer.Option(help="random seed")] = None,
     config: Annotated[Path | None, typer.Option(help="run.toml with any of these keys")] = None,
     out: Annotated[Path | None, typer.Option(help="output .mcap path")] = None,
+    record: Annotated[
+        bool | None, typer.Option("--record/--no-record", help="write the MCAP log (default on)")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON summary object")] = False,
 ) -> None:
     """Run one co-simulation and write its MCAP log."""
     from bas_acc.analysis import summarize
-    from bas_acc.config import load_run_toml
-    from bas_acc.cosim.run import resolve_run_config
+    from bas_acc.config import load_run_toml, resolve_run_config
     from bas_acc.cosim.run import run as run_one
     from bas_acc.log import read_log
 
@@ -130,17 +162,24 @@ def run(
         dt=dt,
         seed=seed,
         out=str(out) if out else None,
+        record=record,
     )
     given.update({k: v for k, v in cli.items() if v is not None})
-    cfg = resolve_run_config(**given)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConfigWarning)
+        cfg = resolve_run_config(**given)
+    for w in caught:
+        typer.echo(f"warning: {w.message}", err=True)
     progress = LazyProgress(f"{cfg.scenario} · {cfg.controller.value}", unit="s simulated")
     try:
         outcome = run_one(cfg, progress=lambda t: progress.update(t, cfg.duration))
     finally:
         progress.close()
-    assert outcome.path is not None
-    summary = summarize(read_log(outcome.path))
-    summary["path"] = str(outcome.path)
+    if outcome.path is not None:
+        summary = summarize(read_log(outcome.path))
+        summary["path"] = str(outcome.path)
+    else:
+        summary = _unlogged_summary(outcome)
     summary["wall_s"] = round(outcome.result.wall_s, 4)
     if as_json:
         print_json(summary)
@@ -230,7 +269,7 @@ app.add_typer(batch_app, name="batch")
 
 def main() -> None:
     """Entry point of the ``bas-acc`` console script."""
-    app()
+    run_app(app)
 
 
 if __name__ == "__main__":

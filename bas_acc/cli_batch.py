@@ -87,6 +87,8 @@ def batch_run_cmd(
     if retry_failed and not resume:
         raise ConfigError("--retry-failed needs --resume")
     plan = load_batch_spec(spec)
+    for warning in plan.warnings:
+        typer.echo(f"warning: {spec}: {warning}", err=True)
     if dry_run:
         summary = {"spec": str(spec), "name": plan.name, "runs": len(plan.runs),
                    "merged": plan.merged, "axes": list(plan.axes)}  # fmt: skip

@@ -12,7 +12,7 @@ import typer
 
 from bas_acc.errors import BasAccError
 
-__all__ = ["one_line_errors", "print_json"]
+__all__ = ["one_line_errors", "print_json", "run_app"]
 
 
 def one_line_errors(
@@ -38,3 +38,25 @@ def one_line_errors(
 def print_json(obj: Any) -> None:
     """Print one strict-JSON object on stdout (nothing else goes there)."""
     sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+
+
+def run_app(app: typer.Typer) -> None:
+    """Run ``app``; a usage error (unknown option, a mistyped value) is one line, exit 2."""
+    from typer.exceptions import TyperException
+
+    try:
+        code = app(standalone_mode=False)  # click returns typer.Exit's code in this mode
+    except typer.Exit as exc:
+        raise SystemExit(exc.exit_code) from None
+    except typer.Abort:
+        typer.echo("error: interrupted", err=True)
+        raise SystemExit(130) from None
+    except TyperException as exc:  # click's UsageError, BadParameter, NoSuchOption, ...
+        if type(exc).__name__ == "NoArgsIsHelpError":
+            exc.show()  # type: ignore[attr-defined]
+        else:
+            ctx = getattr(exc, "ctx", None)
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            typer.echo(f"error: {exc.format_message()}{hint}", err=True)  # type: ignore[attr-defined]
+        raise SystemExit(getattr(exc, "exit_code", 2)) from None
+    raise SystemExit(code if isinstance(code, int) else 0)

@@ -107,8 +107,7 @@ def robustness_cmd(
     ] = False,
 ) -> None:
     """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
-    from bas_acc.config import load_run_toml
-    from bas_acc.cosim.run import resolve_run_config
+    from bas_acc.config import load_run_toml, resolve_run_config
     from bas_acc.errors import ConfigError
     from bas_acc.robustness import (
         SweepConfig,
@@ -135,7 +134,7 @@ def robustness_cmd(
         base=base,
         amplitudes=parse_floats(amplitudes, "amplitudes"),
         seeds=tuple(range(base.seed, base.seed + seeds)),
-        controllers=parse_controllers(controllers, base.gains),
+        controllers=parse_controllers(controllers, base.gains or "K2"),
         holds=parse_floats(hold, "hold"),
         channel=channel,  # type: ignore[arg-type]
         shape=shape,

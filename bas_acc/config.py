@@ -1,31 +1,49 @@
-"""The resolved configuration of one run: data, checked once, written whole into the log.
+"""The configuration of one run: typed, checked in one place, written whole into the log.
 
-A :class:`RunConfig` comes from keyword arguments, a ``run.toml`` file, or the
-command line; all three go through :func:`make_run_config`, which rejects
-unknown keys and out-of-range values with one line naming the field before
-any simulation starts.
+A :class:`RunConfig` is the single description of a run. Every field is checked
+in ``__post_init__`` for its type and domain (finite numbers, ranges, enums), the
+lead profile and the disturbance specs are parsed there, and an option that does
+not apply to the run's world or controller is refused, so the logged ``config``
+is exactly what ran. :func:`resolve_run_config` is how ``run``, every run of
+``batch`` and ``robustness`` get one: scenario defaults first, then what was
+given, with contradictions between given options refused before anything starts
+(options a controller does not take are dropped with a :class:`ConfigWarning`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
-from dataclasses import dataclass, field
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
 from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Any
 
-from bas_acc.errors import ConfigError
+from bas_acc.errors import ConfigError, ConfigWarning, UnsafeInitialStateError
 
 __all__ = [
     "WorldKind",
     "ControllerKind",
+    "BarrierMode",
     "RunConfig",
     "make_run_config",
+    "resolve_run_config",
     "load_run_toml",
     "parse_initial",
+    "MAX_SPEED",
+    "MAX_STEPS",
+    "MAX_SEED",
 ]
+
+MAX_SPEED = 100.0  # [m/s] 360 km/h: any speed above is a typo, not a road vehicle
+MAX_TAU_D = 60.0  # [s] a time headway longer than a minute is a unit error
+MAX_GAP = 1.0e6  # [m]
+MAX_STEPS = 100_000_000  # duration/dt: about half an hour of loop and 2.5 GB of log at 100 Hz
+MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
 
 
 class WorldKind(StrEnum):
@@ -46,116 +64,60 @@ class ControllerKind(StrEnum):
     SUMO_ACC = "sumo-acc"
 
 
+class BarrierMode(StrEnum):
+    """How PIDB gets its barrier state: integrated (the IS³ object) or computed as β(x) − β0."""
+
+    INTEGRATED = "integrated"
+    COMPUTED = "computed"
+
+
+# Which options apply where; an option set where it does not apply is a contradiction.
+_GAINS_CONTROLLERS = (ControllerKind.PIDB, ControllerKind.PID)
+_PIDB_ONLY = ("gamma", "barrier_mode")
+_CONTROLLER_OPTIONS = ("gains", *_PIDB_ONLY)
+_SIMULATOR_DRIVEN = (ControllerKind.IDM, ControllerKind.SUMO_ACC)  # SUMO's model drives ego
+_DEFAULT_INITIAL = (10.0, 18.0, 150.0)
+
+
 def _enum(cls: type[Enum], name: str, value: object) -> Any:
     if isinstance(value, cls):
         return value
+    allowed = ", ".join(m.value for m in cls)  # type: ignore[attr-defined]
+    if not isinstance(value, str):
+        raise ConfigError(f"{name} must be one of {allowed}, got {name}={value!r}")
     try:
-        return cls(str(value).lower())
+        return cls(value.strip().lower())
     except ValueError:
-        allowed = ", ".join(m.value for m in cls)  # type: ignore[attr-defined]
         raise ConfigError(f"{name} must be one of {allowed}, got {name}={value!r}") from None
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything that determines a run. Units SI; times in seconds.
-
-    ``initial`` is ``(v_lead, v_ego, gap)`` [m/s, m/s, m] for the analytic world;
-    SUMO scenarios take their initial state from their routes.
-    """
-
-    world: WorldKind = WorldKind.SUMO
-    scenario: str = "paper"
-    sumo_config: str | None = None
-    ego: str = "ego"
-    controller: ControllerKind = ControllerKind.PIDB
-    gains: str = "K2"
-    initial: tuple[float, float, float] = (10.0, 18.0, 150.0)
-    lead: str | None = None
-    v_desired: float = 22.0
-    tau_d: float = 1.8
-    gamma: float = 1.0
-    barrier_mode: str = "integrated"
-    disturbances: tuple[str, ...] = ()
-    duration: float = 100.0
-    dt: float = 0.01
-    seed: int = 0
-    out: str | None = None
-    record: bool = True
-    highway: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        set_(self, "world", _enum(WorldKind, "world", self.world))
-        set_(self, "controller", _enum(ControllerKind, "controller", self.controller))
-        for name in ("v_desired", "tau_d", "gamma", "duration", "dt"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{name} must be a number, got {name}={value!r}")
-            if not (value > 0 and math.isfinite(value)):
-                raise ConfigError(f"{name} must be > 0, got {name}={value!r}")
-            set_(self, name, float(value))
-        if self.dt > 1.0:
-            raise ConfigError(f"dt must be in (0, 1] s, got dt={self.dt!r}")
-        if self.duration < self.dt:
-            raise ConfigError(
-                f"duration must be at least dt={self.dt}, got duration={self.duration!r}"
-            )
-        if self.barrier_mode not in ("integrated", "computed"):
-            raise ConfigError(
-                "barrier_mode must be integrated or computed, "
-                f"got barrier_mode={self.barrier_mode!r}"
-            )
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0, got seed={self.seed!r}")
-        init = self.initial
-        if isinstance(init, str):
-            init = parse_initial(init)
-        try:
-            init = tuple(float(x) for x in init)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={self.initial!r}"
-            ) from None
-        if len(init) != 3:
-            raise ConfigError(
-                f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={self.initial!r}"
-            )
-        if init[0] < 0 or init[1] < 0:
-            raise ConfigError(f"initial speeds must be >= 0, got initial={init}")
-        set_(self, "initial", init)
-        if isinstance(self.disturbances, str):
-            set_(self, "disturbances", (self.disturbances,))
-        set_(self, "disturbances", tuple(str(d) for d in self.disturbances))
-        if self.highway:
-            if self.world is not WorldKind.HIGHWAY:
-                raise ConfigError(
-                    f"highway options need world highway, got world='{self.world.value}'"
-                )
-            from bas_acc.cosim.highway import HighwayConfig  # light: no highway_env import
-
-            HighwayConfig.from_mapping(self.highway)
-        if self.controller is ControllerKind.SUMO_ACC and self.world is WorldKind.ANALYTIC:
-            raise ConfigError(
-                "controller sumo-acc needs world sumo or highway, got world='analytic'"
-            )
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-able dict of every field (enums as their values)."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            out[f.name] = (
-                v.value if isinstance(v, Enum) else (list(v) if isinstance(v, tuple) else v)
-            )
-        return out
+def _number(
+    name: str, value: object, *, low: float = 0.0, high: float = math.inf, unit: str = ""
+) -> float:
+    """``value`` as a float in ``(low, high]``; one line naming ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name} must be a number, got {name}={value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ConfigError(f"{name} must be a finite number, got {name}={value!r}")
+    if not low < x <= high:
+        where = f"> {low:g}" if high == math.inf else f"in ({low:g}, {high:g}]"
+        raise ConfigError(f"{name} must be {where}{unit}, got {name}={value!r}")
+    return x
 
 
-_FIELDS = {f.name for f in dataclasses.fields(RunConfig)}
+def _text(name: str, value: object, *, optional: bool = True) -> str | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, Path):
+        value = str(value)
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"{name} must be a non-empty string, got {name}={value!r}")
+    return value.strip()
 
 
 def parse_initial(text: str) -> tuple[float, float, float]:
-    """Parse ``V_LEAD,V_EGO,GAP``."""
+    """Parse ``V_LEAD,V_EGO,GAP`` (checked by :class:`RunConfig`)."""
     parts = text.split(",")
     try:
         values = tuple(float(p) for p in parts)
@@ -166,16 +128,350 @@ def parse_initial(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
+def _initial(value: object) -> tuple[float, float, float]:
+    init = parse_initial(value) if isinstance(value, str) else value
+    if not isinstance(init, (tuple, list)) or len(init) != 3:
+        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in init):
+        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
+    v_l, v_f, gap = (float(x) for x in init)
+    for label, v in (("V_LEAD", v_l), ("V_EGO", v_f)):
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED):
+            raise ConfigError(
+                f"initial {label} must be a speed in [0, {MAX_SPEED:g}] m/s, got initial={value!r}"
+            )
+    if not (math.isfinite(gap) and 0.0 < gap <= MAX_GAP):
+        raise ConfigError(
+            f"initial GAP must be a distance in (0, {MAX_GAP:g}] m, got initial={value!r}"
+        )
+    return (v_l, v_f, gap)
+
+
+@functools.lru_cache(maxsize=256)
+def _lead_profile(spec: str, default_v: float, dt: float) -> Any:
+    """The parsed lead profile (cached: a batch checks the same spec for many runs)."""
+    from bas_acc.lead.scripted import Sinusoid, parse_lead_profile
+
+    profile = parse_lead_profile(spec, default_v=default_v)
+    if isinstance(profile, Sinusoid) and profile.period < 2 * dt:
+        raise ConfigError(
+            f"lead sinusoid period must be at least 2*dt={2 * dt:g} s (the control period "
+            f"cannot follow a faster lead), got period={profile.period:g} in lead='{spec}'"
+        )
+    return profile
+
+
+@functools.lru_cache(maxsize=256)
+def _disturbance_channels(specs: tuple[str, ...], dt: float) -> tuple[Any, ...]:
+    """The parsed disturbance specs (seed-free, so one check serves every seed)."""
+    from bas_acc.disturbances import parse_disturbance
+
+    return tuple(parse_disturbance(s, dt=dt) for s in specs)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that determines a run. Units SI; times in seconds.
+
+    ``None`` means "does not apply" (or, where it applies, "the default",
+    filled in here): ``initial`` ``(v_lead, v_ego, gap)`` [m/s, m/s, m] and
+    ``lead`` apply to the analytic world, ``scenario`` to the analytic and SUMO
+    worlds, ``sumo_config`` and ``ego`` to the SUMO world, ``highway`` to the
+    highway world, ``gains`` to PIDB and PID, ``gamma`` and ``barrier_mode`` to
+    PIDB. An option set where it does not apply raises :class:`ConfigError`.
+    """
+
+    world: WorldKind = WorldKind.SUMO
+    scenario: str | None = None
+    sumo_config: str | None = None
+    ego: str | None = None
+    controller: ControllerKind = ControllerKind.PIDB
+    gains: str | None = None
+    initial: tuple[float, float, float] | None = None
+    lead: str | None = None
+    v_desired: float = 22.0
+    tau_d: float = 1.8
+    gamma: float | None = None
+    barrier_mode: BarrierMode | None = None
+    disturbances: tuple[str, ...] = ()
+    duration: float = 100.0
+    dt: float = 0.01
+    seed: int = 0
+    out: str | None = None
+    record: bool = True
+    highway: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        world = _enum(WorldKind, "world", self.world)
+        controller = _enum(ControllerKind, "controller", self.controller)
+        set_(self, "world", world)
+        set_(self, "controller", controller)
+        set_(self, "v_desired", _number("v_desired", self.v_desired, high=MAX_SPEED, unit=" m/s"))
+        set_(self, "tau_d", _number("tau_d", self.tau_d, high=MAX_TAU_D, unit=" s"))
+        set_(self, "dt", _number("dt", self.dt, high=1.0, unit=" s"))
+        set_(self, "duration", _number("duration", self.duration))
+        if self.duration < self.dt:
+            raise ConfigError(
+                f"duration must be at least dt={self.dt:g} s, got duration={self.duration!r}"
+            )
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise ConfigError(
+                f"duration/dt must be at most {MAX_STEPS:.0e} steps, got {steps:.3g} "
+                f"(duration={self.duration:g} s, dt={self.dt:g} s)"
+            )
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not (0 <= self.seed <= MAX_SEED)
+        ):
+            raise ConfigError(f"seed must be an integer in [0, {MAX_SEED}], got seed={self.seed!r}")
+        if not isinstance(self.record, bool):
+            raise ConfigError(f"record must be true or false, got record={self.record!r}")
+        set_(self, "out", _text("out", self.out))
+        self._check_world(set_, world)
+        self._check_controller(set_, world, controller)
+        self._check_disturbances(set_, world, controller)
+
+    def _check_world(self, set_: Any, world: WorldKind) -> None:
+        scenario = _text("scenario", self.scenario)
+        sumo_config = _text("sumo_config", self.sumo_config)
+        ego = _text("ego", self.ego)
+        if world is WorldKind.HIGHWAY:
+            _refuse("scenario", scenario, "worlds analytic and sumo (the highway world "
+                    "takes its traffic from the [highway] options)", world)  # fmt: skip
+        elif sumo_config is None and scenario is None:
+            scenario = "paper"
+        if sumo_config is not None:
+            _refuse("sumo_config", sumo_config if world is not WorldKind.SUMO else None,
+                    "world sumo", world)  # fmt: skip
+            if scenario is not None:
+                raise ConfigError(
+                    f"give scenario or sumo_config, not both, got scenario={scenario!r} and "
+                    f"sumo_config={sumo_config!r}"
+                )
+            p = Path(sumo_config)
+            if p.suffix != ".sumocfg" or not p.is_file():
+                raise ConfigError(
+                    f"sumo_config must be an existing .sumocfg file, got sumo_config='{p}'"
+                )
+        if world is WorldKind.SUMO:
+            ego = ego or "ego"
+        else:
+            _refuse("ego", ego, "world sumo (the follower's id in the routes)", world)
+        set_(self, "scenario", scenario)
+        set_(self, "sumo_config", sumo_config)
+        set_(self, "ego", ego)
+
+        if world is WorldKind.ANALYTIC:
+            initial = _initial(_DEFAULT_INITIAL if self.initial is None else self.initial)
+            lead = _text("lead", self.lead)
+            if lead is not None:
+                profile = _lead_profile(lead, initial[0], self.dt)
+                set_(self, "lead", profile.spec)
+                v0 = profile.v0()
+                if v0 != initial[0]:
+                    if self.initial is not None:
+                        raise ConfigError(
+                            f"initial V_LEAD={initial[0]:g} m/s contradicts lead {profile.spec}, "
+                            f"which starts at {v0:g} m/s; give one of them"
+                        )
+                    initial = (v0, initial[1], initial[2])
+            set_(self, "initial", initial)
+            h0 = initial[2] - self.tau_d * initial[1]
+            if h0 <= 0:
+                raise UnsafeInitialStateError(
+                    f"initial state must be safe (h = D - tau_d*v_f > 0), got h={h0:.3f} m "
+                    f"with D={initial[2]:g} m, v_f={initial[1]:g} m/s, tau_d={self.tau_d:g} s"
+                )
+        else:
+            _refuse("initial", self.initial, "world analytic (SUMO and highway-env take the "
+                    "initial state from their traffic)", world)  # fmt: skip
+            _refuse("lead", self.lead, "world analytic (SUMO and highway-env drive the lead "
+                    "by their traffic)", world)  # fmt: skip
+
+        if world is WorldKind.HIGHWAY:
+            options = {} if self.highway is None else self.highway
+            if not isinstance(options, Mapping):
+                raise ConfigError(f"highway must be a table of options, got highway={options!r}")
+            from bas_acc.cosim.highway import HighwayConfig  # imports highway-env (checks options)
+
+            HighwayConfig.from_mapping(options).check_env_options()
+            set_(self, "highway", dict(options))
+        else:
+            empty = isinstance(self.highway, Mapping) and not self.highway
+            _refuse("highway", None if empty else self.highway, "world highway", world)
+            set_(self, "highway", None)
+
+    def _check_controller(self, set_: Any, world: WorldKind, controller: ControllerKind) -> None:
+        if controller is ControllerKind.SUMO_ACC and world is WorldKind.ANALYTIC:
+            raise ConfigError(
+                "controller sumo-acc needs world sumo or highway, got world='analytic'"
+            )
+        if controller in _GAINS_CONTROLLERS:
+            from bas_acc.core.gains import parse_gains
+
+            gains = "K2" if self.gains is None else self.gains
+            if isinstance(gains, (list, tuple)):
+                gains = ",".join(str(g) for g in gains)
+            parse_gains(gains)
+            set_(self, "gains", gains.strip().upper() if gains.strip().upper() in ("K1", "K2")
+                 else gains.strip())  # fmt: skip
+        else:
+            _refuse_option("gains", self.gains, controller)
+        if controller is ControllerKind.PIDB:
+            set_(self, "gamma", _number("gamma", 1.0 if self.gamma is None else self.gamma))
+            mode = BarrierMode.INTEGRATED if self.barrier_mode is None else self.barrier_mode
+            set_(self, "barrier_mode", _enum(BarrierMode, "barrier_mode", mode))
+        else:
+            for name in _PIDB_ONLY:
+                _refuse_option(name, getattr(self, name), controller)
+
+    def _check_disturbances(self, set_: Any, world: WorldKind, controller: ControllerKind) -> None:
+        specs = self.disturbances
+        if isinstance(specs, str):
+            specs = (specs,)
+        if not isinstance(specs, (tuple, list)) or not all(isinstance(s, str) for s in specs):
+            raise ConfigError(
+                f"disturbances must be a list of disturbance specs, got disturbances={specs!r}"
+            )
+        specs = tuple(specs)
+        set_(self, "disturbances", specs)
+        if not specs:
+            return
+        from bas_acc.disturbances import Channel
+
+        channels = _disturbance_channels(specs, self.dt)
+        if world is not WorldKind.ANALYTIC and any(c.channel is Channel.LEAD for c in channels):
+            raise ConfigError(f"lead disturbances need world analytic, got world='{world.value}'")
+        if world is not WorldKind.ANALYTIC and controller in _SIMULATOR_DRIVEN:
+            raise ConfigError(
+                f"disturbances need a controller of bas_acc: with controller {controller.value} "
+                f"in world {world.value} SUMO's own model drives the follower, got "
+                f"disturbances={list(specs)!r}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able dict of the fields that apply (enums as values; ``None`` left out)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if v is None:
+                continue
+            if isinstance(v, Enum):
+                v = v.value
+            elif isinstance(v, tuple):
+                v = list(v)
+            elif isinstance(v, Mapping):
+                v = dict(v)
+            out[f.name] = v
+        return out
+
+
+def _refuse(name: str, value: object, applies_to: str, world: WorldKind) -> None:
+    if value is not None:
+        raise ConfigError(
+            f"{name} applies only to {applies_to}, got {name}={value!r} with world='{world.value}'"
+        )
+
+
+def _refuse_option(name: str, value: object, controller: ControllerKind) -> None:
+    if value is not None:
+        takes = "pidb and pid" if name == "gains" else "pidb"
+        raise ConfigError(
+            f"{name} applies only to controller {takes}, got {name}={value!r} with "
+            f"controller='{controller.value}'"
+        )
+
+
+FIELDS = tuple(f.name for f in dataclasses.fields(RunConfig))
+_FIELDS = frozenset(FIELDS)
+
+
+def _check_names(given: Mapping[str, Any], where: str = "run option") -> None:
+    unknown = sorted(set(given) - _FIELDS)
+    if unknown:
+        raise ConfigError(f"unknown {where} {unknown[0]!r}; allowed: {', '.join(sorted(_FIELDS))}")
+
+
 def make_run_config(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
     """Return ``base`` (default: defaults) with ``overrides`` applied; unknown keys fail."""
-    unknown = sorted(set(overrides) - _FIELDS)
-    if unknown:
-        raise ConfigError(
-            f"unknown run option {unknown[0]!r}; allowed: {', '.join(sorted(_FIELDS))}"
-        )
-    values = {} if base is None else {f: getattr(base, f) for f in _FIELDS}
-    values.update({k: v for k, v in overrides.items()})
+    _check_names(overrides)
+    values = {} if base is None else {f: getattr(base, f) for f in FIELDS}
+    values.update(overrides)
     return RunConfig(**values)
+
+
+def resolve_run_config(**given: Any) -> RunConfig:
+    """Resolve a run: the scenario's defaults first, then what was given (``None``: not given).
+
+    Refuses contradictions between given options (see :class:`RunConfig`); an
+    option the chosen controller does not take is dropped with a
+    :class:`ConfigWarning` naming it, so the logged configuration is what ran.
+    """
+    given = {k: v for k, v in given.items() if v is not None}
+    _check_names(given)
+    world = _enum(WorldKind, "world", given.get("world", RunConfig.world))
+    controller = _enum(ControllerKind, "controller", given.get("controller", RunConfig.controller))
+    for name in _CONTROLLER_OPTIONS:
+        if name not in given:
+            continue
+        takes = controller in _GAINS_CONTROLLERS if name == "gains" else (
+            controller is ControllerKind.PIDB)  # fmt: skip
+        if not takes:
+            warnings.warn(
+                ConfigWarning(
+                    f"{name} is not used by controller {controller.value}; left out "
+                    f"({name}={given[name]!r})"
+                ),
+                stacklevel=2,
+            )
+            del given[name]
+    values: dict[str, Any] = {}
+    scenario = _scenario_of(world, given)
+    if scenario is not None:
+        values.update(duration=scenario.duration, dt=scenario.dt, v_desired=scenario.v_desired,
+                      tau_d=scenario.tau_d)  # fmt: skip
+        if world is WorldKind.SUMO:
+            values["ego"] = scenario.ego_id
+            if given.get("ego") is not None and given["ego"] == scenario.lead_id:
+                raise ConfigError(
+                    f"ego must be the follower, not the scenario's lead, got ego={given['ego']!r} "
+                    f"in scenario {scenario.name!r}"
+                )
+        if world is WorldKind.ANALYTIC:
+            if scenario.initial is not None:
+                values["initial"] = tuple(scenario.initial)
+            if len(scenario.lead_profile) > 1:  # the scenario's scripted lead, as SUMO is given
+                from bas_acc.lead.scripted import Piecewise
+
+                values["lead"] = Piecewise(
+                    times=tuple(t for t, _ in scenario.lead_profile),
+                    speeds=tuple(v for _, v in scenario.lead_profile),
+                ).spec
+                if "initial" in given and "lead" not in given:
+                    values.pop("lead")  # the user's own initial state: a constant lead
+            if "lead" in given and "initial" not in given and "initial" in values:
+                v0 = _lead_profile(str(given["lead"]), values["initial"][0],
+                                   given.get("dt", values["dt"])).v0()  # fmt: skip
+                values["initial"] = (v0, *values["initial"][1:])
+    values.update(given)
+    return RunConfig(**values)
+
+
+def _scenario_of(world: WorldKind, given: Mapping[str, Any]) -> Any:
+    """The bundled scenario whose defaults apply, or None (highway world, own .sumocfg)."""
+    if world is WorldKind.HIGHWAY or given.get("sumo_config") is not None:
+        return None
+    name = given.get("scenario", "paper")
+    if world is WorldKind.ANALYTIC and name == "paper":
+        return None  # the analytic world's defaults are the paper's scenario
+    if not isinstance(name, str):
+        raise ConfigError(f"scenario must be a scenario name, got scenario={name!r}")
+    from bas_acc.cosim.scenarios import load_scenario
+
+    return load_scenario(name)
 
 
 def load_run_toml(path: str | Path) -> dict[str, Any]:
@@ -185,10 +481,27 @@ def load_run_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"config must be an existing TOML file, got config='{p}'")
     try:
         data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
-    data = {k.replace("-", "_"): v for k, v in data.items()}
-    unknown = sorted(set(data) - _FIELDS)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: not valid TOML: {str(exc).splitlines()[0]}") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    out = normalize_keys(data, str(p))
+    unknown = sorted(set(out) - _FIELDS)
     if unknown:
         raise ConfigError(f"{p}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(_FIELDS))}")
-    return data
+    return out
+
+
+def normalize_keys(table: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """``kebab-case`` keys as ``snake_case``; a key given in both spellings is refused."""
+    out: dict[str, Any] = {}
+    spelled: dict[str, str] = {}
+    for key, value in table.items():
+        name = key.replace("-", "_")
+        if name in out:
+            raise ConfigError(
+                f"{where}: {name} given twice (as {spelled[name]!r} and {key!r}); give one"
+            )
+        out[name] = value
+        spelled[name] = key
+    return out

@@ -8,6 +8,7 @@ expected: ``"tau_d must be > 0, got tau_d=-1.0"``.
 __all__ = [
     "BasAccError",
     "ConfigError",
+    "ConfigWarning",
     "LogError",
     "WorldError",
     "WorldFatalError",
@@ -21,6 +22,10 @@ class BasAccError(Exception):
 
 class ConfigError(BasAccError, ValueError):
     """A configuration value is missing, of the wrong type or out of range."""
+
+
+class ConfigWarning(UserWarning):
+    """An option was given that the run does not use; it is left out of the logged config."""
 
 
 class UnsafeInitialStateError(ConfigError):

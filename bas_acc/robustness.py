@@ -402,8 +402,7 @@ def run_sweep(
                     advance(n)
                 else:
                     dist = cfg.base.disturbances + (() if quiet else (spec,))
-                    run_cfg = make_run_config(cfg.base, controller=c.kind, gains=c.gains,
-                                              disturbances=dist, record=False)  # fmt: skip
+                    run_cfg = _controller_config(cfg.base, c, dist)
                     seeds = cfg.seeds[:1] if quiet else cfg.seeds
                     stats, path = _seed_stats(run_cfg, seeds, workers, advance, vectorized)
                     if quiet:
@@ -412,6 +411,20 @@ def run_sweep(
                 rows.append(_row(c, cfg.hold_s(hold), amp, sup, n, stats, path,
                                  time.perf_counter() - wall0))  # fmt: skip
     return SweepResult(config=cfg, rows=rows, alpha_u=_alpha_u(rows, cfg))
+
+
+def _controller_config(base: RunConfig, c: SweepController, dist: tuple[str, ...]) -> RunConfig:
+    """``base`` driven by ``c``: the options only PIDB (or PID) takes go with the controller."""
+    pidb = c.kind is ControllerKind.PIDB
+    return make_run_config(
+        base,
+        controller=c.kind,
+        gains=c.gains if c.kind in (ControllerKind.PIDB, ControllerKind.PID) else None,
+        gamma=base.gamma if pidb else None,
+        barrier_mode=base.barrier_mode if pidb else None,
+        disturbances=dist,
+        record=False,
+    )
 
 
 # ---------------------------------------------------------------------------- output

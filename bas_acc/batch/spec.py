@@ -25,37 +25,37 @@ The spec is TOML (see ``bas_acc/batch/example.toml``)::
     gains = ["K1", "K2"]    # any other list: one of these
     gamma = { choices = [0.5, 2.0] }    # explicit forms: choices / uniform
 
-Every run is resolved with :func:`bas_acc.cosim.run.resolve_run_config` and its
-controller, disturbances, lead profile and initial state are checked here, so a
+Every run is resolved and checked with :func:`bas_acc.config.resolve_run_config`
+(types, domains, lead profile, disturbances, initial state, contradictions), so a
 bad value anywhere fails with one line naming the key or the run before the
-first simulation. A run's id is the sha256 (16 hex digits) of its resolved
+first simulation; an option a run's controller does not take is left out of that
+run and reported once in :attr:`BatchSpec.warnings`. A run's id is the sha256 (16 hex digits) of its resolved
 configuration as canonical JSON; two points resolving to the same configuration
 are one run.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bas_acc.config import RunConfig, WorldKind
-from bas_acc.errors import BasAccError, ConfigError
+from bas_acc.config import FIELDS, RunConfig, normalize_keys
+from bas_acc.errors import BasAccError, ConfigError, ConfigWarning
 
 __all__ = ["PlannedRun", "BatchSpec", "load_batch_spec", "parse_batch_spec", "run_id"]
 
 _TABLES = ("batch", "base", "axes", "sample", "ranges")
 _BATCH_KEYS = ("name", "timeout_s")
 _SAMPLE_KEYS = ("n", "seed")
-_RUN_FIELDS = {f.name: f for f in dataclasses.fields(RunConfig)}
 _SET_BY_BATCH = ("out", "record")  # the batch decides where logs go, and always records
-_OPTIONS = sorted(set(_RUN_FIELDS) - set(_SET_BY_BATCH))
+_OPTIONS = sorted(set(FIELDS) - set(_SET_BY_BATCH))
 _MAX_RUNS = 1_000_000
 
 
@@ -93,6 +93,7 @@ class BatchSpec:
     axes: tuple[str, ...]  # varied keys, grid axes first, then sampled ranges
     runs: tuple[PlannedRun, ...]
     merged: int = 0  # points that resolved to an already-planned configuration
+    warnings: tuple[str, ...] = ()  # options left out of runs whose controller does not take them
 
 
 def load_batch_spec(path: str | Path) -> BatchSpec:
@@ -119,15 +120,14 @@ class _SpecError(Exception):
     pass
 
 
-def _norm(key: str) -> str:
-    return key.replace("-", "_")
-
-
 def _table(data: dict[str, Any], name: str) -> dict[str, Any]:
     value = data.get(name, {})
     if not isinstance(value, dict):
         raise _SpecError(f"{name} must be a table ([{name}]), got {name}={value!r}")
-    return {_norm(k): v for k, v in value.items()}
+    try:
+        return normalize_keys(value, f"[{name}]")
+    except ConfigError as exc:
+        raise _SpecError(str(exc)) from None
 
 
 def _check_keys(table: dict[str, Any], where: str, allowed: tuple[str, ...] | list[str]) -> None:
@@ -202,6 +202,10 @@ def _parse(data: dict[str, Any], text: str, source: str, name: str) -> BatchSpec
         axes=tuple(names) + tuple(ranges),
         runs=tuple(runs),
         merged=merged,
+        warnings=tuple(
+            f"{what}; left out of {n} of {len(runs) + merged} runs"
+            for what, n in checker.dropped.items()
+        ),
     )
 
 
@@ -298,59 +302,31 @@ def _range_kind(where: str, spec: Any) -> tuple[str, list[Any]]:
 
 
 class _RunChecker:
-    """Resolve and check each run; caches the checks that many runs share."""
+    """Resolve and check each run with :func:`bas_acc.config.resolve_run_config`.
+
+    The options a run's controller does not take are left out of it (a
+    :class:`ConfigWarning`); the checker counts them so the batch reports each
+    such warning once, with how many runs it concerns.
+    """
 
     def __init__(self) -> None:
-        self._ok: set[Any] = set()
+        self.dropped: dict[str, int] = {}
 
     def resolve(self, base: dict[str, Any], params: dict[str, Any], number: int) -> RunConfig:
-        from bas_acc.cosim.run import resolve_run_config
+        from bas_acc.config import resolve_run_config
 
-        label = PlannedRun(number, "", params, RunConfig()).label()
         try:
-            cfg = resolve_run_config(**(base | params))
-            self._check(cfg)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ConfigWarning)
+                cfg = resolve_run_config(**(base | params))
         except BasAccError as exc:
+            label = PlannedRun(number, "", params, RunConfig()).label()
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise _SpecError(f"{label}: {first}") from None
-        except (TypeError, ValueError) as exc:  # a wrongly typed value the dataclass passed on
-            raise _SpecError(f"{label}: {exc}") from None
+        for w in caught:
+            if issubclass(w.category, ConfigWarning):
+                key = str(w.message).split(" (", 1)[0]
+                self.dropped[key] = self.dropped.get(key, 0) + 1
+            else:  # pragma: no cover - not ours: pass it on
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         return cfg
-
-    def _once(self, key: Any, check: Any) -> None:
-        if key not in self._ok:
-            check()
-            self._ok.add(key)
-
-    def _check(self, cfg: RunConfig) -> None:
-        """What :func:`bas_acc.cosim.run.run` would reject before its first step."""
-        from bas_acc.cosim.run import build_controller
-
-        ctl = (cfg.world, cfg.controller, cfg.gains, cfg.v_desired, cfg.tau_d, cfg.gamma,
-               cfg.barrier_mode)  # fmt: skip
-        self._once(("controller", ctl), lambda: build_controller(cfg))
-        if cfg.disturbances:
-            self._once(("disturbances", cfg.disturbances, cfg.dt, cfg.world),
-                       lambda: _check_disturbances(cfg))  # fmt: skip
-        if cfg.lead and cfg.world is WorldKind.ANALYTIC:
-            from bas_acc.lead.scripted import parse_lead_profile
-
-            self._once(("lead", cfg.lead), lambda: parse_lead_profile(cfg.lead))
-        if cfg.sumo_config is not None and not Path(cfg.sumo_config).is_file():
-            raise ConfigError(f"sumo_config must be an existing .sumocfg, got '{cfg.sumo_config}'")
-        if cfg.world is WorldKind.ANALYTIC:
-            v_l, v_f, D = cfg.initial
-            h = D - cfg.tau_d * v_f
-            if h <= 0:
-                raise ConfigError(
-                    f"initial state must be safe (h = D - tau_d*v_f > 0), got h={h:.3f} m "
-                    f"with D={D:g} m, v_f={v_f:g} m/s, tau_d={cfg.tau_d:g} s"
-                )
-
-
-def _check_disturbances(cfg: RunConfig) -> None:
-    from bas_acc.disturbances import make_disturbance
-
-    ds = make_disturbance(cfg.disturbances, seed=cfg.seed, dt=cfg.dt)
-    if ds.lead_specs and cfg.world is not WorldKind.ANALYTIC:
-        raise ConfigError(f"lead disturbances need world analytic, got world='{cfg.world.value}'")

@@ -81,6 +81,48 @@ _REFUSED_KEYS = {
 }
 
 
+@functools.lru_cache(maxsize=16)
+def env_defaults(env: str) -> dict[str, Any]:
+    """The ``default_config()`` of the highway-env id ``env`` (ConfigError if unknown)."""
+    import gymnasium as gym
+    import highway_env  # noqa: F401 - registers the highway-env ids
+
+    try:
+        spec = gym.spec(env)
+    except gym.error.Error:
+        ids = sorted(k for k in gym.registry if "-v" in k and "highway" in str(
+            gym.registry[k].entry_point))  # fmt: skip
+        raise ConfigError(
+            f"unknown highway env {env!r}; highway-env ids: {', '.join(ids)}"
+        ) from None
+    cls = gym.envs.registration.load_env_creator(spec.entry_point)
+    return dict(cls.default_config()) if hasattr(cls, "default_config") else {}
+
+
+def _check_env_option(key: str, value: Any, default: Any) -> None:
+    """An env option must be of its default's kind (and >= 0 where the default is)."""
+
+    def bad(what: str) -> ConfigError:
+        return ConfigError(f"highway {key} must be {what}, got {key}={value!r}")
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+    elif isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad("a number")
+        if isinstance(default, int) and not isinstance(value, int):
+            raise bad("an integer")
+        if not math.isfinite(value):
+            raise bad("a finite number")
+        if default >= 0 and value < 0:
+            raise bad("a number >= 0")
+    elif isinstance(default, str) and not isinstance(value, str):
+        raise bad("a string")
+    elif isinstance(default, (list, tuple)) and not isinstance(value, (list, tuple)):
+        raise bad("a list")
+
+
 @dataclass(frozen=True)
 class HighwayConfig:
     """What the highway world runs: env id, its frequency, its config.
@@ -133,6 +175,25 @@ class HighwayConfig:
         options = dict(options or {})
         own = {k: options.pop(k) for k in _OWN_KEYS if k in options}
         return cls(**own, env_config=options)
+
+    def check_env_options(self) -> dict[str, Any]:
+        """Check ``env_config`` against the env's ``default_config()``; return the defaults.
+
+        Each option must be a key of the defaults and of the same kind as its default
+        (an integer for an integer, a finite number >= 0 where the default is >= 0, a
+        boolean, a string, a list). Imports highway-env (about 2 s, once per process).
+        """
+        defaults = env_defaults(self.env)
+        unknown = sorted(set(self.env_config) - set(defaults))
+        if unknown:
+            allowed = sorted(set(defaults) - set(_REFUSED_KEYS) - set(_OWN_KEYS))
+            raise ConfigError(
+                f"unknown highway option {unknown[0]!r} for {self.env}; allowed: "
+                f"{', '.join(list(_OWN_KEYS) + allowed)}"
+            )
+        for key, value in self.env_config.items():
+            _check_env_option(key, value, defaults[key])
+        return defaults
 
     def to_dict(self) -> dict[str, Any]:
         """The flat JSON-able form accepted by :meth:`from_mapping`."""
@@ -296,26 +357,9 @@ class HighwayWorld:
 
     def _make_env(self) -> Any:
         import gymnasium as gym
-        import highway_env  # noqa: F401 - registers the highway-env ids
 
         s = self.settings
-        try:
-            spec = gym.spec(s.env)
-        except gym.error.Error:
-            ids = sorted(k for k in gym.registry if "-v" in k and "highway" in str(
-                gym.registry[k].entry_point))  # fmt: skip
-            raise ConfigError(
-                f"unknown highway env {s.env!r}; highway-env ids: {', '.join(ids)}"
-            ) from None
-        cls = gym.envs.registration.load_env_creator(spec.entry_point)
-        defaults = cls.default_config() if hasattr(cls, "default_config") else {}
-        unknown = sorted(set(s.env_config) - set(defaults))
-        if unknown:
-            allowed = sorted(set(defaults) - set(_REFUSED_KEYS) - set(_OWN_KEYS))
-            raise ConfigError(
-                f"unknown highway option {unknown[0]!r} for {s.env}; allowed: "
-                f"{', '.join(list(_OWN_KEYS) + allowed)}"
-            )
+        defaults = s.check_env_options()
         if "vehicles_count" in defaults and "vehicles_count" not in s.env_config:
             s = self.settings = dataclasses.replace(
                 s, env_config={**s.env_config, "vehicles_count": 25}

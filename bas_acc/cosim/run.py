@@ -1,8 +1,8 @@
 """One run from a configuration: resolve it, build the parts, simulate, record.
 
-:func:`resolve_run_config` fills what the user left unset from the scenario
-(duration, dt, desired speed, ego id), then checks everything; :func:`run`
-builds the world, the controller and the recorder and calls
+:func:`bas_acc.config.resolve_run_config` (re-exported here) fills what the
+user left unset from the scenario and checks everything; :func:`run` builds the
+world, the controller and the recorder and calls
 :func:`bas_acc.cosim.loop.simulate`. Every check happens before the first step.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bas_acc.config import ControllerKind, RunConfig, WorldKind, make_run_config
+from bas_acc.config import ControllerKind, RunConfig, WorldKind, resolve_run_config
 from bas_acc.cosim.loop import RunResult, simulate
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
 
@@ -29,7 +29,6 @@ __all__ = [
     "default_log_path",
 ]
 
-_SCENARIO_KEYS = ("duration", "dt", "v_desired", "tau_d", "ego")
 # In SUMO the baselines are SUMO's own car-following models (vTypes in every scenario).
 _SUMO_EGO_TYPES = {ControllerKind.SUMO_ACC: "ego_acc", ControllerKind.IDM: "ego_idm"}
 
@@ -43,36 +42,10 @@ class RunOutcome:
     path: Path | None
 
 
-def resolve_run_config(**given: Any) -> RunConfig:
-    """Resolve a run: scenario defaults first, then whatever was given explicitly."""
-    given = {k: v for k, v in given.items() if v is not None}
-    probe = make_run_config(**given)  # checks names and ranges of what was given
-    values: dict[str, Any] = {}
-    if probe.world is not WorldKind.ANALYTIC or probe.scenario != "paper":
-        scenario = _load_scenario(probe)
-        if scenario is not None:
-            for key in _SCENARIO_KEYS:
-                v = getattr(scenario, key if key != "ego" else "ego_id", None)
-                if v is not None:
-                    values[key] = v
-            if probe.world is WorldKind.ANALYTIC and getattr(scenario, "initial", None):
-                values["initial"] = tuple(scenario.initial)
-            profile = getattr(scenario, "lead_profile", ())
-            if probe.world is WorldKind.ANALYTIC and len(profile) > 1:
-                # the scenario's scripted lead, the same speeds SUMO is given
-                from bas_acc.lead.scripted import Piecewise
-
-                values["lead"] = Piecewise(
-                    times=tuple(t for t, _ in profile), speeds=tuple(v for _, v in profile)
-                ).spec
-    values.update(given)
-    return make_run_config(**values)
-
-
 def _load_scenario(cfg: RunConfig) -> Any:
     from bas_acc.cosim.scenarios import load_scenario
 
-    if cfg.sumo_config is not None:
+    if cfg.sumo_config is not None or cfg.scenario is None:
         return None
     return load_scenario(cfg.scenario)
 
@@ -88,7 +61,7 @@ def build_controller(cfg: RunConfig) -> Any:
         options["gains"] = cfg.gains
     if cfg.controller is ControllerKind.PIDB:
         options["gamma"] = cfg.gamma
-        options["barrier_mode"] = cfg.barrier_mode
+        options["barrier_mode"] = cfg.barrier_mode.value  # type: ignore[union-attr]
     return make_controller(cfg.controller.value, **options)
 
 
@@ -133,7 +106,7 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
 def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
     """``logs/<time>-<scenario>-<controller>.mcap``."""
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
-    name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario
+    name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario or cfg.world.value
     return Path(folder) / f"{stamp}-{name}-{cfg.controller.value}.mcap"
 
 
@@ -157,13 +130,11 @@ def _versions() -> dict[str, str]:
 
 
 def _check_initial_state(cfg: RunConfig, world: Any) -> None:
-    snap = world.observe() if cfg.world is not WorldKind.ANALYTIC else None
-    if cfg.world is WorldKind.ANALYTIC:
-        v_l, v_f, D = cfg.initial
-    elif snap is None or snap.D is None:
+    """A simulator's initial state must be safe (the analytic one is checked by RunConfig)."""
+    snap = world.observe()
+    if snap.D is None:
         return
-    else:
-        v_f, D = snap.ego_v, snap.D
+    v_f, D = snap.ego_v, snap.D
     h = D - cfg.tau_d * v_f
     if h <= 0:
         raise UnsafeInitialStateError(
@@ -185,12 +156,6 @@ def run(
         from bas_acc.disturbances import make_disturbance
 
         disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed, dt=cfg.dt)
-        if disturbance.lead_specs and cfg.world is not WorldKind.ANALYTIC:
-            raise ConfigError(
-                f"lead disturbances need world analytic, got world='{cfg.world.value}'"
-            )
-    if cfg.world is WorldKind.ANALYTIC:
-        _check_initial_state(cfg, None)
     world = build_world(cfg, disturbance)
     path: Path | None = None
     recorder = None

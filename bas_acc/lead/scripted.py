@@ -44,6 +44,32 @@ def _nums(xs: tuple[float, ...]) -> str:
     return ";".join(number_text(x) for x in xs)
 
 
+MAX_SPEED = 100.0  # [m/s] as bas_acc.config.MAX_SPEED (not imported: config imports this lazily)
+MAX_ACCEL = 100.0  # [m/s²] about 10 g: beyond any road vehicle
+
+
+def _check(kind: str, name: str, x: float, *, low: float = 0.0, strict: bool = False,
+           high: float = math.inf) -> None:  # fmt: skip
+    """Raise unless ``x`` is finite and in ``[low, high]`` (``(low, high]`` if ``strict``)."""
+    ok = isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    if not (ok and (x > low if strict else x >= low) and x <= high):
+        rng = "" if low == -math.inf else f" {'>' if strict else '>='} {low:g}"
+        rng += f" and <= {high:g}" if high < math.inf else ""
+        raise ConfigError(f"lead {kind} {name} must be a finite number{rng}, got {name}={x!r}")
+
+
+def _check_speeds(kind: str, name: str, xs: tuple[float, ...]) -> None:
+    for x in xs:
+        _check(kind, name, x, high=MAX_SPEED)
+
+
+def _check_times(kind: str, name: str, ts: tuple[float, ...]) -> None:
+    for x in ts:
+        _check(kind, name, x, low=-math.inf)
+    if any(b <= a for a, b in zip(ts, ts[1:], strict=False)):
+        raise ConfigError(f"lead {kind} times must increase, got {name}={ts}")
+
+
 class LeadProfile:
     """Base class: ``speed_accel(t) -> (v, a)`` and a text ``spec`` for logging."""
 
@@ -63,6 +89,9 @@ class Constant(LeadProfile):
     """Constant lead speed."""
 
     v: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check("constant", "v", self.v, high=MAX_SPEED)
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
@@ -87,10 +116,9 @@ class Steps(LeadProfile):
                 "lead steps need one more speed than times, "
                 f"got {len(self.t)} times and {len(self.v)} speeds"
             )
-        if list(self.t) != sorted(self.t):
-            raise ConfigError(f"lead steps times must increase, got t={self.t}")
-        if not self.accel > 0:
-            raise ConfigError(f"lead steps accel must be > 0, got accel={self.accel}")
+        _check_times("steps", "t", self.t)
+        _check_speeds("steps", "v", self.v)
+        _check("steps", "accel", self.accel, strict=True, high=MAX_ACCEL)
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
@@ -120,8 +148,14 @@ class Sinusoid(LeadProfile):
     period: float = 20.0
 
     def __post_init__(self) -> None:
-        if not self.period > 0:
-            raise ConfigError(f"lead sinusoid period must be > 0, got period={self.period}")
+        _check("sinusoid", "mean", self.mean, high=MAX_SPEED)
+        _check("sinusoid", "amp", self.amp, high=MAX_SPEED)
+        _check("sinusoid", "period", self.period, strict=True)
+        if self.mean + self.amp > MAX_SPEED:
+            raise ConfigError(
+                f"lead sinusoid mean + amp must be <= {MAX_SPEED:g} m/s, got "
+                f"mean={self.mean}, amp={self.amp}"
+            )
         if self.amp > self.mean:
             raise ConfigError(
                 f"lead sinusoid amp must be <= mean (no reversing), got amp={self.amp}, "
@@ -150,11 +184,11 @@ class Brake(LeadProfile):
     accel: float = 2.0
 
     def __post_init__(self) -> None:
+        _check("brake", "v", self.v, high=MAX_SPEED)
         for name in ("decel", "accel"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(
-                    f"lead brake {name} must be > 0, got {name}={getattr(self, name)}"
-                )
+            _check("brake", name, getattr(self, name), strict=True, high=MAX_ACCEL)
+        for name in ("at", "hold"):
+            _check("brake", name, getattr(self, name))
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
@@ -192,10 +226,8 @@ class Piecewise(LeadProfile):
                 "lead piecewise needs as many times as speeds, at least two, got "
                 f"{len(self.times)} times and {len(self.speeds)} speeds"
             )
-        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ConfigError(f"lead piecewise times must increase, got t={self.times}")
-        if any(v < 0 for v in self.speeds):
-            raise ConfigError(f"lead piecewise speeds must be >= 0, got v={self.speeds}")
+        _check_times("piecewise", "t", self.times)
+        _check_speeds("piecewise", "v", self.speeds)
 
     @property
     def spec(self) -> str:  # type: ignore[override]  # noqa: D102
@@ -227,24 +259,29 @@ class Cycle(Piecewise):
             raise ConfigError(f"lead cycle path must be an existing CSV file, got path='{p}'")
         times: list[float] = []
         speeds: list[float] = []
-        with p.open(newline="") as fh:
-            for i, row in enumerate(csv.reader(fh)):
-                if not row or row[0].strip().startswith("#"):
-                    continue
-                try:
-                    t, v = float(row[0]), float(row[1])
-                except (ValueError, IndexError):
-                    if i == 0:
-                        continue  # header
-                    raise ConfigError(
-                        f"{p}: line {i + 1} must be 'time,speed' numbers, got {row!r}"
-                    ) from None
-                if times and t <= times[-1]:
-                    raise ConfigError(f"{p}: times must increase, got {t} after {times[-1]}")
-                if v < 0:
-                    raise ConfigError(f"{p}: speed must be >= 0, got {v} at t={t}")
-                times.append(t)
-                speeds.append(v)
+        try:
+            rows = list(csv.reader(p.read_text(encoding="utf-8").splitlines()))
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise ConfigError(f"{p}: cannot read a time,speed CSV: {exc}") from None
+        for i, row in enumerate(rows):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                t, v = float(row[0]), float(row[1])
+            except (ValueError, IndexError):
+                if i == 0:
+                    continue  # header
+                raise ConfigError(
+                    f"{p}: line {i + 1} must be 'time,speed' numbers, got {row!r}"
+                ) from None
+            if not (math.isfinite(t) and math.isfinite(v)):
+                raise ConfigError(f"{p}: line {i + 1} must be finite numbers, got {row!r}")
+            if times and t <= times[-1]:
+                raise ConfigError(f"{p}: times must increase, got {t} after {times[-1]}")
+            if not 0 <= v <= MAX_SPEED:
+                raise ConfigError(f"{p}: speed must be in [0, {MAX_SPEED:g}] m/s, got {v} at t={t}")
+            times.append(t)
+            speeds.append(v)
         if len(times) < 2:
             raise ConfigError(f"{p}: a drive cycle needs at least two rows of time,speed")
         return cls(times=tuple(times), speeds=tuple(speeds), path=p)
@@ -281,6 +318,8 @@ def parse_lead_profile(spec: str, default_v: float = 10.0) -> LeadProfile:
             raise ConfigError(
                 f"lead {kind} takes {', '.join(_KINDS[kind])}, got '{part}' in lead='{spec}'"
             )
+        if key in kw:
+            raise ConfigError(f"lead {kind} {key} given twice in lead='{spec}'")
         kw[key] = value.strip()
     try:
         if kind == "cycle":

@@ -82,18 +82,14 @@ def test_sumo_and_analytic_worlds_agree_on_the_paper_scenario(tmp_path, k2_log):
     assert min_h_s == pytest.approx(min_h_a, rel=0.01)
 
 
-def test_unsafe_initial_state_is_refused_before_the_run(tmp_path):
-    cfg = resolve_run_config(world="analytic", initial="10,18,30")
+def test_unsafe_initial_state_is_refused_before_the_run():
     with pytest.raises(UnsafeInitialStateError, match=re.escape("initial state must be safe")):
-        run(cfg, out=tmp_path / "x.mcap")
-    assert not (tmp_path / "x.mcap").exists()
+        resolve_run_config(world="analytic", initial="10,18,30")
 
 
-def test_bad_gains_are_refused_before_the_run(tmp_path):
-    cfg = resolve_run_config(world="analytic", gains="fast")
+def test_bad_gains_are_refused_before_the_run():
     with pytest.raises(ConfigError, match=re.escape("gains must be K1, K2 or four numbers")):
-        run(cfg, out=tmp_path / "x.mcap")
-    assert not (tmp_path / "x.mcap").exists()
+        resolve_run_config(world="analytic", gains="fast")
 
 
 def _cli(*args):
@@ -134,7 +130,7 @@ def test_cli_run_json_prints_one_object(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (("--dt", "-1"), "error: dt must be > 0, got dt=-1.0"),
+        (("--dt", "-1"), "error: dt must be in (0, 1] s, got dt=-1.0"),
         (
             ("--gains", "1,2"),
             "error: gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains='1,2'",

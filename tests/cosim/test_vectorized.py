@@ -127,12 +127,12 @@ def test_undisturbed_batch_is_the_undisturbed_run_for_every_seed():
 
 
 def test_unsupported_configs_are_named():
-    assert supports(_cfg("cbf-qp", "K2")) == "controller cbf-qp (only pidb, pid)"
+    assert supports(_cfg("cbf-qp", None)) == "controller cbf-qp (only pidb, pid)"
     assert supports(make_run_config(world="sumo", controller="pidb")) == \
         "world sumo (only analytic)"  # fmt: skip
     assert "lead" in supports(_cfg("pidb", "K2", "lead:brake(at=5, decel=3, hold=2)"))
     with pytest.raises(ConfigError, match=re.escape("simulate_batch cannot run controller cbf-qp")):
-        simulate_batch(_cfg("cbf-qp", "K2"), SEEDS)
+        simulate_batch(_cfg("cbf-qp", None), SEEDS)
     with pytest.raises(ConfigError, match="seeds must not be empty"):
         simulate_batch(_cfg("pid", "K2"), ())
     assert REASONS[0] == "duration"
