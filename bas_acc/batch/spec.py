@@ -29,9 +29,9 @@ Every run is resolved and checked with :func:`bas_acc.config.resolve_run_config`
 (types, domains, lead profile, disturbances, initial state, contradictions), so a
 bad value anywhere fails with one line naming the key or the run before the
 first simulation; an option a run's controller does not take is left out of that
-run and reported once in :attr:`BatchSpec.warnings`. A run's id is the sha256 (16 hex digits) of its resolved
-configuration as canonical JSON; two points resolving to the same configuration
-are one run.
+run and reported once in :attr:`BatchSpec.warnings`. A run's id is the sha256
+(16 hex digits) of its resolved configuration as canonical JSON; two points
+resolving to the same configuration are one run.
 """
 
 from __future__ import annotations

@@ -109,7 +109,8 @@ ALLOWED = ", ".join(sorted(f for f in RunConfig.__dataclass_fields__ if f not in
         ),
         (
             '[axes]\ncontroller = ["pidb"]\ntau_d = [1.8, -1]',
-            "batch.toml: run 2 (controller='pidb', tau_d=-1): tau_d must be in (0, 60] s, got tau_d=-1",
+            "batch.toml: run 2 (controller='pidb', tau_d=-1): "
+            "tau_d must be in (0, 60] s, got tau_d=-1",
         ),
         (
             '[axes]\ncontroller = ["pidb", "lqr"]',
@@ -182,7 +183,8 @@ def test_sample_example_expands_to_600_checked_runs():
     assert s.axes == ("controller", "tau_d", "gamma", "seed", "gains")
     taus = [r.config.tau_d for r in s.runs]
     assert min(taus) >= 1.5 and max(taus) <= 2.5
-    assert {r.config.gains for r in s.runs if r.config.controller.value != "cbf-qp"} == {"K1", "K2"}
+    qp = [r.config for r in s.runs if r.config.controller.value == "cbf-qp"]
+    assert {r.config.gains for r in s.runs if r.config not in qp} == {"K1", "K2"}
     # cbf-qp takes no gains and no gamma: left out of its runs, and said once
-    assert {(r.config.gains, r.config.gamma) for r in s.runs if r.config.controller.value == "cbf-qp"} == {(None, None)}
+    assert {(c.gains, c.gamma) for c in qp} == {(None, None)}
     assert any(w.startswith("gains is not used by controller cbf-qp") for w in s.warnings)

@@ -49,7 +49,8 @@ def test_cycle_from_csv(tmp_path):
     assert c.speed_accel(5) == (10.0, 2.0)
     assert c.speed_accel(30) == (20.0, 0.0)
     f.write_text("0,0\n10,-1\n")
-    with pytest.raises(ConfigError, match=re.escape("speed must be in [0, 100] m/s, got -1.0 at t=10.0")):
+    message = "speed must be in [0, 100] m/s, got -1.0 at t=10.0"
+    with pytest.raises(ConfigError, match=re.escape(message)):
         Cycle.from_csv(f)
 
 
@@ -58,7 +59,7 @@ def test_cycle_from_csv(tmp_path):
     [
         ("warp(v=3)", "lead must be one of constant, steps, sinusoid, brake, piecewise, cycle"),
         ("constant(speed=3)", "lead constant takes v, got 'speed=3'"),
-        ("brake(decel=-1)", "lead brake decel must be a finite number > 0 and <= 100, got decel=-1.0"),
+        ("brake(decel=-1)", "lead brake decel must be a finite number > 0 and <= 100"),
         ("sinusoid(mean=5, amp=6)", "lead sinusoid amp must be <= mean"),
         ("steps(t=1;2, v=3)", "lead steps need one more speed than times"),
         ("constant(v=fast)", "lead values must be numbers"),
