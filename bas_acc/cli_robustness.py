@@ -54,6 +54,9 @@ def _table(result: Any) -> None:
         console.print(f"{k}: {v}")
 
 
+MAX_SWEEP_SEEDS = 100_000  # realizations per point: far past any convergence of max |z|
+
+
 @one_line_errors
 def robustness_cmd(
     amplitudes: Annotated[
@@ -107,7 +110,7 @@ def robustness_cmd(
     ] = False,
 ) -> None:
     """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
-    from bas_acc.config import load_run_toml, resolve_run_config
+    from bas_acc.config import MAX_SEED, MAX_WORKERS, load_run_toml, resolve_run_config
     from bas_acc.errors import ConfigError
     from bas_acc.robustness import (
         SweepConfig,
@@ -119,10 +122,14 @@ def robustness_cmd(
         write_json,
     )
 
-    if isinstance(seeds, bool) or seeds < 1:
-        raise ConfigError(f"seeds must be an integer >= 1, got seeds={seeds!r}")
-    if workers < 1:
-        raise ConfigError(f"workers must be an integer >= 1, got workers={workers!r}")
+    if not 1 <= seeds <= MAX_SWEEP_SEEDS:
+        raise ConfigError(
+            f"seeds must be an integer in [1, {MAX_SWEEP_SEEDS}], got seeds={seeds!r}"
+        )
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError(
+            f"workers must be an integer in [1, {MAX_WORKERS}], got workers={workers!r}"
+        )
     given: dict[str, Any] = load_run_toml(config) if config else {}
     cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego, gains=gains,
                initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, gamma=gamma,
@@ -130,6 +137,10 @@ def robustness_cmd(
                disturbances=tuple(disturbance) if disturbance else None)  # fmt: skip
     given.update({k: v for k, v in cli.items() if v is not None})
     base = resolve_run_config(**given, record=False)
+    if base.seed + seeds - 1 > MAX_SEED:
+        raise ConfigError(
+            f"seed + seeds - 1 must be at most {MAX_SEED}, got seed={base.seed}, seeds={seeds}"
+        )
     sweep = SweepConfig(
         base=base,
         amplitudes=parse_floats(amplitudes, "amplitudes"),

@@ -37,6 +37,7 @@ __all__ = [
     "MAX_SPEED",
     "MAX_STEPS",
     "MAX_SEED",
+    "MAX_WORKERS",
 ]
 
 MAX_SPEED = 100.0  # [m/s] 360 km/h: any speed above is a typo, not a road vehicle
@@ -44,6 +45,7 @@ MAX_TAU_D = 60.0  # [s] a time headway longer than a minute is a unit error
 MAX_GAP = 1.0e6  # [m]
 MAX_STEPS = 100_000_000  # duration/dt: about half an hour of loop and 2.5 GB of log at 100 Hz
 MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
+MAX_WORKERS = 256  # worker processes on one machine: past this a typo, not a machine
 
 
 class WorldKind(StrEnum):
