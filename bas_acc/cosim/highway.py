@@ -2,7 +2,7 @@
 
 highway-env (default ``highway-v0``) simulates the traffic; SUMO holds the
 follower ("ego") and one mirrored vehicle, the lead, on a straight road of the
-same lanes (``sumo_configs/highway_env/``: 10 km, 4-m lanes). The two run in
+same lanes (``bas_acc/scenarios/highway_env/``: 10 km, 4-m lanes). The two run in
 lockstep at an integer ratio: SUMO and the controller at ``1/dt`` (100 Hz),
 highway-env at its ``simulation_frequency`` (default 10 Hz, so 10 SUMO steps
 per highway-env step).

@@ -1,4 +1,4 @@
-"""SUMO scenarios shipped in ``sumo_configs/``: one folder each, described by ``scenario.toml``.
+"""SUMO scenarios shipped in ``bas_acc/scenarios/``: one folder each, with a ``scenario.toml``.
 
 A scenario folder holds the SUMO inputs (``<name>.sumocfg``, ``.net.xml``,
 ``.rou.xml``), the plain-XML sources of the network, the script that
@@ -49,7 +49,7 @@ __all__ = [
     "read_routes",
 ]
 
-SCENARIO_ROOT = Path(__file__).resolve().parents[2] / "sumo_configs"
+SCENARIO_ROOT = Path(__file__).resolve().parents[1] / "scenarios"
 
 _KEYS = {
     "description",

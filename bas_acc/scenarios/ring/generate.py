@@ -5,7 +5,7 @@
 Writes ring.nod.xml, ring.edg.xml (plain-XML sources), ring.rou.xml (vehicles spaced evenly,
 one displaced by 1 m to seed the stop-and-go wave) and runs netconvert for ring.net.xml.
 The ring is four 57.5-m arcs with their length set explicitly and no internal junction lanes,
-so the route length is exactly 230 m.  Run: ``.venv/bin/python sumo_configs/ring/generate.py``.
+so the route length is exactly 230 m.  Run: ``.venv/bin/python bas_acc/scenarios/ring/generate.py``.
 """
 
 import math
