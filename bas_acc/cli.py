@@ -16,6 +16,7 @@ import typer
 from bas_acc.cli_batch import batch_app
 from bas_acc.cli_common import one_line_errors, print_json, run_app
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
+from bas_acc.cli_options import with_controller_options
 from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.errors import ConfigError, ConfigWarning
 from bas_acc.progress import LazyProgress
@@ -103,6 +104,7 @@ def _unlogged_summary(outcome: Any) -> dict[str, Any]:
 
 @app.command()
 @one_line_errors
+@with_controller_options
 def run(
     world: Annotated[str | None, typer.Option(help="analytic | sumo | highway")] = None,
     scenario: Annotated[
@@ -113,17 +115,15 @@ def run(
     ] = None,
     ego: Annotated[str | None, typer.Option(help="id of the follower vehicle")] = None,
     controller: Annotated[
-        str | None, typer.Option(help="pidb | pid | cbf-qp | idm | sumo-acc")
+        str | None,
+        typer.Option(help="a registered controller (bas-acc controllers) or package.module:Class"),
     ] = None,
-    gains: Annotated[str | None, typer.Option(help="K1 | K2 | KP,KI,KD,KB")] = None,
     initial: Annotated[str | None, typer.Option(help="V_LEAD,V_EGO,GAP (analytic world)")] = None,
     lead: Annotated[
         str | None, typer.Option(help="lead profile, e.g. 'brake(v=30, decel=8)'")
     ] = None,
     v_desired: Annotated[float | None, typer.Option(help="desired speed v_d [m/s]")] = None,
     tau: Annotated[float | None, typer.Option(help="time headway τ_d [s]")] = None,
-    gamma: Annotated[float | None, typer.Option(help="barrier-state gain γ")] = None,
-    barrier_mode: Annotated[str | None, typer.Option(help="integrated | computed")] = None,
     disturbance: Annotated[
         list[str] | None, typer.Option(help="disturbance spec (repeatable)")
     ] = None,
@@ -136,8 +136,9 @@ def run(
         bool | None, typer.Option("--record/--no-record", help="write the MCAP log (default on)")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON summary object")] = False,
+    **options: Any,
 ) -> None:
-    """Run one co-simulation and write its MCAP log."""
+    """Run one co-simulation and write its MCAP log (controller options: see each controller)."""
     from bas_acc.analysis import summarize
     from bas_acc.config import load_run_toml, resolve_run_config
     from bas_acc.cosim.run import run as run_one
@@ -150,19 +151,17 @@ def run(
         sumo_config=sumo_config,
         ego=ego,
         controller=controller,
-        gains=gains,
         initial=initial,
         lead=lead,
         v_desired=v_desired,
         tau_d=tau,
-        gamma=gamma,
-        barrier_mode=barrier_mode,
         disturbances=tuple(disturbance) if disturbance else None,
         duration=duration,
         dt=dt,
         seed=seed,
         out=str(out) if out else None,
         record=record,
+        **options,
     )
     given.update({k: v for k, v in cli.items() if v is not None})
     with warnings.catch_warnings(record=True) as caught:
@@ -170,7 +169,7 @@ def run(
         cfg = resolve_run_config(**given)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
-    progress = LazyProgress(f"{cfg.scenario} · {cfg.controller.value}", unit="s simulated")
+    progress = LazyProgress(f"{cfg.scenario} · {cfg.controller}", unit="s simulated")
     try:
         outcome = run_one(cfg, progress=lambda t: progress.update(t, cfg.duration))
     finally:
@@ -187,7 +186,7 @@ def run(
         rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
         _summary_table(
             summary,
-            f"{cfg.world.value} · {cfg.scenario} · {cfg.controller.value} ({rt:.0f}× real time)",
+            f"{cfg.world.value} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
         )
 
 
@@ -256,6 +255,47 @@ def scenarios(
     table.add_column("description")
     for s in items:
         table.add_row(s.name, s.description)
+    Console().print(table)
+
+
+@app.command()
+@one_line_errors
+def controllers(
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+) -> None:
+    """List the registered controllers (entry-point group bas_acc.controllers) and their options."""
+    from bas_acc.controllers import CONTROLLERS
+
+    items = []
+    for name in CONTROLLERS.names():
+        cls = CONTROLLERS.load(name)
+        doc = (cls.__doc__ or "").strip().splitlines()
+        items.append({
+            "name": name,
+            "class": f"{cls.__module__}:{cls.__qualname__}",
+            "description": doc[0] if doc else "",
+            "simulator_model": getattr(cls, "simulator_model", "") or None,
+            "options": [
+                {"name": o.name, "type": o.kind.__name__, "default": o.default, "unit": o.unit,
+                 "choices": list(o.choices), "help": o.help}
+                for o in CONTROLLERS.options(name)
+            ],
+        })  # fmt: skip
+    if as_json:
+        print_json({"controllers": items})
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="controllers")
+    for column in ("name", "options", "description"):
+        table.add_column(column)
+    for item in items:
+        options = ", ".join(
+            f"{o['name']}={o['default']}" + (f" [{o['unit']}]" if o["unit"] else "")
+            for o in item["options"]
+        )
+        table.add_row(item["name"], options or "—", item["description"])
     Console().print(table)
 
 

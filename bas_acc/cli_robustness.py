@@ -15,6 +15,7 @@ from typing import Annotated, Any
 import typer
 
 from bas_acc.cli_common import one_line_errors, print_json
+from bas_acc.cli_options import with_controller_options
 from bas_acc.progress import LazyProgress
 
 __all__ = ["robustness_cmd"]
@@ -58,6 +59,7 @@ MAX_SWEEP_SEEDS = 100_000  # realizations per point: far past any convergence of
 
 
 @one_line_errors
+@with_controller_options
 def robustness_cmd(
     amplitudes: Annotated[
         str, typer.Option(help="‖d‖∞ values A1,A2,... in --unit (default M·g on actuator)")
@@ -85,13 +87,10 @@ def robustness_cmd(
     scenario: Annotated[str | None, typer.Option(help="scenario name")] = None,
     sumo_config: Annotated[str | None, typer.Option(help="a .sumocfg instead")] = None,
     ego: Annotated[str | None, typer.Option(help="id of the follower vehicle")] = None,
-    gains: Annotated[str | None, typer.Option(help="default gains K1 | K2 | KP,KI,KD,KB")] = None,
     initial: Annotated[str | None, typer.Option(help="V_LEAD,V_EGO,GAP (analytic)")] = None,
     lead: Annotated[str | None, typer.Option(help="lead profile (analytic)")] = None,
     v_desired: Annotated[float | None, typer.Option(help="desired speed v_d [m/s]")] = None,
     tau: Annotated[float | None, typer.Option(help="time headway τ_d [s]")] = None,
-    gamma: Annotated[float | None, typer.Option(help="barrier-state gain γ")] = None,
-    barrier_mode: Annotated[str | None, typer.Option(help="integrated | computed")] = None,
     disturbance: Annotated[
         list[str] | None, typer.Option(help="extra disturbance in every run (repeatable)")
     ] = None,
@@ -108,6 +107,7 @@ def robustness_cmd(
     as_json: Annotated[
         bool, typer.Option("--json", help="print the table as one JSON object")
     ] = False,
+    **options: Any,
 ) -> None:
     """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
     from bas_acc.config import MAX_SEED, MAX_WORKERS, load_run_toml, resolve_run_config
@@ -131,10 +131,10 @@ def robustness_cmd(
             f"workers must be an integer in [1, {MAX_WORKERS}], got workers={workers!r}"
         )
     given: dict[str, Any] = load_run_toml(config) if config else {}
-    cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego, gains=gains,
-               initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, gamma=gamma,
-               barrier_mode=barrier_mode, duration=duration, dt=dt, seed=seed,
-               disturbances=tuple(disturbance) if disturbance else None)  # fmt: skip
+    cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego,
+               initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, duration=duration,
+               dt=dt, seed=seed, disturbances=tuple(disturbance) if disturbance else None,
+               **options)  # fmt: skip
     given.update({k: v for k, v in cli.items() if v is not None})
     base = resolve_run_config(**given, record=False)
     if base.seed + seeds - 1 > MAX_SEED:
@@ -145,7 +145,7 @@ def robustness_cmd(
         base=base,
         amplitudes=parse_floats(amplitudes, "amplitudes"),
         seeds=tuple(range(base.seed, base.seed + seeds)),
-        controllers=parse_controllers(controllers, base.gains or "K2"),
+        controllers=parse_controllers(controllers, base.option("gains") or "K2"),
         holds=parse_floats(hold, "hold"),
         channel=channel,  # type: ignore[arg-type]
         shape=shape,

@@ -27,8 +27,6 @@ from bas_acc.errors import ConfigError, ConfigWarning, UnsafeInitialStateError
 
 __all__ = [
     "WorldKind",
-    "ControllerKind",
-    "BarrierMode",
     "RunConfig",
     "make_run_config",
     "resolve_run_config",
@@ -56,28 +54,6 @@ class WorldKind(StrEnum):
     HIGHWAY = "highway"
 
 
-class ControllerKind(StrEnum):
-    """Which controller drives the follower."""
-
-    PIDB = "pidb"
-    PID = "pid"
-    CBF_QP = "cbf-qp"
-    IDM = "idm"
-    SUMO_ACC = "sumo-acc"
-
-
-class BarrierMode(StrEnum):
-    """How PIDB gets its barrier state: integrated (the IS³ object) or computed as β(x) − β0."""
-
-    INTEGRATED = "integrated"
-    COMPUTED = "computed"
-
-
-# Which options apply where; an option set where it does not apply is a contradiction.
-_GAINS_CONTROLLERS = (ControllerKind.PIDB, ControllerKind.PID)
-_PIDB_ONLY = ("gamma", "barrier_mode")
-_CONTROLLER_OPTIONS = ("gains", *_PIDB_ONLY)
-_SIMULATOR_DRIVEN = (ControllerKind.IDM, ControllerKind.SUMO_ACC)  # SUMO's model drives ego
 _DEFAULT_INITIAL = (10.0, 18.0, 150.0)
 
 
@@ -179,22 +155,24 @@ class RunConfig:
     filled in here): ``initial`` ``(v_lead, v_ego, gap)`` [m/s, m/s, m] and
     ``lead`` apply to the analytic world, ``scenario`` to the analytic and SUMO
     worlds, ``sumo_config`` and ``ego`` to the SUMO world, ``highway`` to the
-    highway world, ``gains`` to PIDB and PID, ``gamma`` and ``barrier_mode`` to
-    PIDB. An option set where it does not apply raises :class:`ConfigError`.
+    highway world. ``controller`` is a name in
+    :data:`bas_acc.controllers.CONTROLLERS` (or ``package.module:Class``);
+    ``controller_options`` are the options that controller declares (PIDB:
+    ``gains``, ``gamma``, ``barrier_mode``), defaults filled in; in files and in
+    :meth:`to_dict` they are top-level keys. An option set where it does not
+    apply raises :class:`ConfigError`.
     """
 
     world: WorldKind = WorldKind.SUMO
     scenario: str | None = None
     sumo_config: str | None = None
     ego: str | None = None
-    controller: ControllerKind = ControllerKind.PIDB
-    gains: str | None = None
+    controller: str = "pidb"
+    controller_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     initial: tuple[float, float, float] | None = None
     lead: str | None = None
     v_desired: float = 22.0
     tau_d: float = 1.8
-    gamma: float | None = None
-    barrier_mode: BarrierMode | None = None
     disturbances: tuple[str, ...] = ()
     duration: float = 100.0
     dt: float = 0.01
@@ -206,8 +184,8 @@ class RunConfig:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         world = _enum(WorldKind, "world", self.world)
-        controller = _enum(ControllerKind, "controller", self.controller)
         set_(self, "world", world)
+        controller = _controller_name(self.controller)
         set_(self, "controller", controller)
         set_(self, "v_desired", _number("v_desired", self.v_desired, high=MAX_SPEED, unit=" m/s"))
         set_(self, "tau_d", _number("tau_d", self.tau_d, high=MAX_TAU_D, unit=" s"))
@@ -306,31 +284,50 @@ class RunConfig:
             _refuse("highway", None if empty else self.highway, "world highway", world)
             set_(self, "highway", None)
 
-    def _check_controller(self, set_: Any, world: WorldKind, controller: ControllerKind) -> None:
-        if controller is ControllerKind.SUMO_ACC and world is WorldKind.ANALYTIC:
+    def _check_controller(self, set_: Any, world: WorldKind, controller: str) -> None:
+        from bas_acc.controllers import CONTROLLERS
+        from bas_acc.plugins import check_options
+
+        cls = CONTROLLERS.load(controller)
+        if getattr(cls, "simulator_model", "") and world is WorldKind.ANALYTIC:
             raise ConfigError(
-                "controller sumo-acc needs world sumo or highway, got world='analytic'"
+                f"controller {controller} is SUMO's own model and needs world sumo or highway, "
+                "got world='analytic'"
             )
-        if controller in _GAINS_CONTROLLERS:
-            from bas_acc.core.gains import parse_gains
+        given = self.controller_options
+        if not isinstance(given, Mapping):
+            raise ConfigError(
+                f"controller_options must be a table, got controller_options={given!r}"
+            )
+        declared = CONTROLLERS.options(controller)
+        clash = sorted({o.name for o in declared} & set(FIELDS))
+        if clash:
+            raise ConfigError(
+                f"controller {controller} declares option {clash[0]!r}, a run field's name"
+            )
+        unknown = sorted(set(given) - {o.name for o in declared})
+        if unknown:
+            takes = _owners(unknown[0])
+            where = f"controller {', '.join(takes)}" if takes else "no registered controller"
+            raise ConfigError(
+                f"{unknown[0]} applies only to {where}, got {unknown[0]}={given[unknown[0]]!r} "
+                f"with controller='{controller}'"
+            )
+        options = check_options(f"controller {controller}", declared, dict(given))
+        set_(self, "controller_options", options)
 
-            gains = "K2" if self.gains is None else self.gains
-            if isinstance(gains, (list, tuple)):
-                gains = ",".join(str(g) for g in gains)
-            parse_gains(gains)
-            set_(self, "gains", gains.strip().upper() if gains.strip().upper() in ("K1", "K2")
-                 else gains.strip())  # fmt: skip
-        else:
-            _refuse_option("gains", self.gains, controller)
-        if controller is ControllerKind.PIDB:
-            set_(self, "gamma", _number("gamma", 1.0 if self.gamma is None else self.gamma))
-            mode = BarrierMode.INTEGRATED if self.barrier_mode is None else self.barrier_mode
-            set_(self, "barrier_mode", _enum(BarrierMode, "barrier_mode", mode))
-        else:
-            for name in _PIDB_ONLY:
-                _refuse_option(name, getattr(self, name), controller)
+    def option(self, name: str) -> Any:
+        """The controller option ``name`` (None where the controller has no such option)."""
+        return self.controller_options.get(name)
 
-    def _check_disturbances(self, set_: Any, world: WorldKind, controller: ControllerKind) -> None:
+    @property
+    def simulator_model(self) -> str:
+        """The world's own car-following model that drives the follower ("" for ours)."""
+        from bas_acc.controllers import CONTROLLERS
+
+        return str(getattr(CONTROLLERS.load(self.controller), "simulator_model", "") or "")
+
+    def _check_disturbances(self, set_: Any, world: WorldKind, controller: str) -> None:
         specs = self.disturbances
         if isinstance(specs, str):
             specs = (specs,)
@@ -347,9 +344,9 @@ class RunConfig:
         channels = _disturbance_channels(specs, self.dt)
         if world is not WorldKind.ANALYTIC and any(c.channel is Channel.LEAD for c in channels):
             raise ConfigError(f"lead disturbances need world analytic, got world='{world.value}'")
-        if world is not WorldKind.ANALYTIC and controller in _SIMULATOR_DRIVEN:
+        if self.simulator_model:
             raise ConfigError(
-                f"disturbances need a controller of bas_acc: with controller {controller.value} "
+                f"disturbances need a controller of bas_acc: with controller {controller} "
                 f"in world {world.value} SUMO's own model drives the follower, got "
                 f"disturbances={list(specs)!r}"
             )
@@ -360,6 +357,9 @@ class RunConfig:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if v is None:
+                continue
+            if f.name == "controller_options":
+                out.update(v)
                 continue
             if isinstance(v, Enum):
                 v = v.value
@@ -378,58 +378,90 @@ def _refuse(name: str, value: object, applies_to: str, world: WorldKind) -> None
         )
 
 
-def _refuse_option(name: str, value: object, controller: ControllerKind) -> None:
-    if value is not None:
-        takes = "pidb and pid" if name == "gains" else "pidb"
-        raise ConfigError(
-            f"{name} applies only to controller {takes}, got {name}={value!r} with "
-            f"controller='{controller.value}'"
-        )
+def _controller_name(value: object) -> str:
+    """A controller name as registered (registered names are case-insensitive)."""
+    from bas_acc.controllers import CONTROLLERS
+
+    name = str(_text("controller", value, optional=False))
+    return name.lower() if name.lower() in CONTROLLERS.names() else name
+
+
+def _owners(option: str) -> tuple[str, ...]:
+    """The registered controllers that declare ``option``."""
+    from bas_acc.controllers import declared_options
+
+    return declared_options().get(option, (None, ()))[1]
 
 
 FIELDS = tuple(f.name for f in dataclasses.fields(RunConfig))
 _FIELDS = frozenset(FIELDS)
 
 
-def _check_names(given: Mapping[str, Any], where: str = "run option") -> None:
-    unknown = sorted(set(given) - _FIELDS)
-    if unknown:
-        raise ConfigError(f"unknown {where} {unknown[0]!r}; allowed: {', '.join(sorted(_FIELDS))}")
+def _split(controller: object, given: Mapping[str, Any], *, lenient: bool) -> tuple[dict, dict]:
+    """``given`` as (run fields, options of ``controller``).
+
+    A key that is neither is another controller's option (refused, or with
+    ``lenient`` dropped with a :class:`ConfigWarning`) or unknown (refused).
+    """
+    fields = {k: v for k, v in given.items() if k in _FIELDS}
+    rest = {k: v for k, v in given.items() if k not in _FIELDS and v is not None}
+    if not rest:
+        return fields, {}
+    from bas_acc.controllers import CONTROLLERS
+
+    name = _controller_name(controller)
+    declared = {o.name for o in CONTROLLERS.options(name)}  # type: ignore[arg-type]
+    options: dict[str, Any] = {}
+    for key, value in rest.items():
+        if key in declared:
+            options[key] = value
+            continue
+        takes = _owners(key)
+        if not takes:
+            allowed = sorted(_FIELDS | declared)
+            raise ConfigError(f"unknown run option {key!r}; allowed: {', '.join(allowed)}")
+        if not lenient:
+            raise ConfigError(
+                f"{key} applies only to controller {', '.join(takes)}, got {key}={value!r} "
+                f"with controller='{name}'"
+            )
+        warnings.warn(
+            ConfigWarning(f"{key} is not used by controller {name}; left out ({key}={value!r})"),
+            stacklevel=3,
+        )
+    return fields, options
 
 
 def make_run_config(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
-    """Return ``base`` (default: defaults) with ``overrides`` applied; unknown keys fail."""
-    _check_names(overrides)
-    values = {} if base is None else {f: getattr(base, f) for f in FIELDS}
-    values.update(overrides)
+    """Return ``base`` (default: defaults) with ``overrides`` applied; unknown keys fail.
+
+    ``overrides`` may name the controller's options (``gains=...``) as keys; a new
+    controller starts from its own option defaults, not ``base``'s options.
+    """
+    values: dict[str, Any] = {} if base is None else {f: getattr(base, f) for f in FIELDS}
+    if base is not None and overrides.get("controller", base.controller) != base.controller:
+        values["controller_options"] = {}
+    controller = overrides.get("controller", values.get("controller", RunConfig.controller))
+    fields, options = _split(controller, overrides, lenient=False)
+    values.update(fields)
+    if options:
+        values["controller_options"] = {**values.get("controller_options", {}), **options}
     return RunConfig(**values)
 
 
 def resolve_run_config(**given: Any) -> RunConfig:
     """Resolve a run: the scenario's defaults first, then what was given (``None``: not given).
 
+    Keys are the fields of :class:`RunConfig` and the chosen controller's options.
     Refuses contradictions between given options (see :class:`RunConfig`); an
-    option the chosen controller does not take is dropped with a
-    :class:`ConfigWarning` naming it, so the logged configuration is what ran.
+    option of another controller is dropped with a :class:`ConfigWarning` naming
+    it, so the logged configuration is what ran.
     """
     given = {k: v for k, v in given.items() if v is not None}
-    _check_names(given)
     world = _enum(WorldKind, "world", given.get("world", RunConfig.world))
-    controller = _enum(ControllerKind, "controller", given.get("controller", RunConfig.controller))
-    for name in _CONTROLLER_OPTIONS:
-        if name not in given:
-            continue
-        takes = controller in _GAINS_CONTROLLERS if name == "gains" else (
-            controller is ControllerKind.PIDB)  # fmt: skip
-        if not takes:
-            warnings.warn(
-                ConfigWarning(
-                    f"{name} is not used by controller {controller.value}; left out "
-                    f"({name}={given[name]!r})"
-                ),
-                stacklevel=2,
-            )
-            del given[name]
+    given, options = _split(given.get("controller", RunConfig.controller), given, lenient=True)
+    if options:
+        given["controller_options"] = {**given.get("controller_options", {}), **options}
     values: dict[str, Any] = {}
     scenario = _scenario_of(world, given)
     if scenario is not None:

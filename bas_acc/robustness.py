@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from bas_acc.config import ControllerKind, RunConfig, WorldKind, make_run_config
+from bas_acc.config import RunConfig, WorldKind, make_run_config
 from bas_acc.disturbances import Channel, make_disturbance
 from bas_acc.errors import ConfigError
 
@@ -58,30 +58,41 @@ _PATHS = ("vectorized", "loop", "run")
 
 @dataclass(frozen=True)
 class SweepController:
-    """One controller of the sweep: its kind, gains (PIDB, PID) and table label."""
+    """One controller of the sweep: its registered name, its options (gains) and table label."""
 
-    kind: ControllerKind
-    gains: str
+    name: str
+    options: dict[str, Any]
     label: str
 
 
 def parse_controllers(text: str, default_gains: str = "K2") -> tuple[SweepController, ...]:
-    """``pidb,pid:K1,cbf-qp`` → controllers; ``NAME:GAINS`` overrides the gains."""
+    """``pidb,pid:K1,cbf-qp`` → controllers; ``NAME:GAINS`` sets the gains of one that has them.
+
+    Any registered controller (or ``package.module:Class``) that bas_acc drives; not
+    SUMO's own models, which a disturbance on our command cannot reach.
+    """
+    from bas_acc.controllers import CONTROLLERS
+
     out: list[SweepController] = []
     for part in (p.strip() for p in text.split(",")):
         if not part:
             continue
         name, _, gains = part.partition(":")
-        kind = make_run_config(controller=name.strip()).controller
-        if kind not in (ControllerKind.PIDB, ControllerKind.PID, ControllerKind.CBF_QP,
-                        ControllerKind.IDM):  # fmt: skip
+        name, gains = name.strip(), gains.strip()
+        if name not in CONTROLLERS.names() and gains:  # package.module:Class
+            name, gains = part, ""
+        cls = CONTROLLERS.load(name)
+        if getattr(cls, "simulator_model", ""):
             raise ConfigError(
-                f"controllers must be pidb, pid, cbf-qp or idm, got controller={name.strip()!r}"
+                f"controllers must be ones bas_acc drives, got controller={name!r} "
+                "(SUMO's own model: a disturbance on u cannot reach it)"
             )
-        g = gains.strip() or default_gains
-        has_gains = kind in (ControllerKind.PIDB, ControllerKind.PID)
-        label = f"{kind.value}-{g}" if has_gains else kind.value
-        out.append(SweepController(kind, g if has_gains else default_gains, label))
+        has_gains = "gains" in {o.name for o in CONTROLLERS.options(name)}
+        if gains and not has_gains:
+            raise ConfigError(f"controller {name} takes no gains, got {part!r}")
+        g = gains or default_gains
+        options = {"gains": g} if has_gains else {}
+        out.append(SweepController(name, options, f"{name}-{g}" if has_gains else name))
     if not out:
         raise ConfigError(f"controllers must name at least one controller, got {text!r}")
     labels = [c.label for c in out]
@@ -414,17 +425,8 @@ def run_sweep(
 
 
 def _controller_config(base: RunConfig, c: SweepController, dist: tuple[str, ...]) -> RunConfig:
-    """``base`` driven by ``c``: the options only PIDB (or PID) takes go with the controller."""
-    pidb = c.kind is ControllerKind.PIDB
-    return make_run_config(
-        base,
-        controller=c.kind,
-        gains=c.gains if c.kind in (ControllerKind.PIDB, ControllerKind.PID) else None,
-        gamma=base.gamma if pidb else None,
-        barrier_mode=base.barrier_mode if pidb else None,
-        disturbances=dist,
-        record=False,
-    )
+    """``base`` driven by ``c`` (base's controller options kept if it is the same controller)."""
+    return make_run_config(base, controller=c.name, **c.options, disturbances=dist, record=False)
 
 
 # ---------------------------------------------------------------------------- output

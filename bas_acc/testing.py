@@ -71,7 +71,7 @@ def acc_run(tmp_path: Path) -> Iterator[AccRun]:
         nonlocal count
         count += 1
         cfg = resolve_run_config(**options)
-        label = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{cfg.scenario}-{cfg.controller.value}")
+        label = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{cfg.scenario}-{cfg.controller}")
         outcome = run(cfg, out=tmp_path / f"{count:02d}-{label}.mcap")
         return read_log(outcome.path)
 

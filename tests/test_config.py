@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 from bas_acc import cli
 from bas_acc.config import (
     MAX_SEED,
-    ControllerKind,
     WorldKind,
     load_run_toml,
     make_run_config,
@@ -31,7 +30,8 @@ def test_defaults_are_the_paper_scenario_in_sumo():
     cfg = make_run_config()
     assert cfg.world is WorldKind.SUMO and cfg.scenario == "paper" and cfg.ego == "ego"
     assert (cfg.v_desired, cfg.tau_d, cfg.dt) == (22.0, 1.8, 0.01)
-    assert cfg.controller is ControllerKind.PIDB and cfg.gains == "K2" and cfg.gamma == 1.0
+    assert cfg.controller == "pidb"
+    assert cfg.controller_options == {"gains": "K2", "gamma": 1.0, "barrier_mode": "integrated"}
     # what does not apply to SUMO is not set (and not logged)
     assert cfg.initial is None and cfg.lead is None and cfg.highway is None
     assert not {"initial", "lead", "highway", "sumo_config"} & set(cfg.to_dict())
@@ -59,7 +59,8 @@ def test_analytic_defaults_are_the_papers_initial_state():
         ({"duration": 0.001}, "duration must be at least dt=0.01 s"),
         ({"world": "mars"}, "world must be one of analytic, sumo, highway, got world='mars'"),
         ({"world": 5}, "world must be one of analytic, sumo, highway, got world=5"),
-        ({"controller": "x"}, "controller must be one of pidb, pid, cbf-qp, idm, sumo-acc"),
+        ({"controller": "x"}, "controller must be one of cbf-qp, idm, pid, pidb, sumo-acc, sumo-idm or package.module:Class"),
+        ({"controller": 3}, "controller must be a non-empty string, got controller=3"),
         ({"barrier_mode": "guess"}, "barrier_mode must be one of integrated, computed"),
         ({"seed": -3}, f"seed must be an integer in [0, {MAX_SEED}], got seed=-3"),
         ({"seed": 10**23}, "seed must be an integer in [0, 2147483647]"),
@@ -96,7 +97,8 @@ def test_analytic_defaults_are_the_papers_initial_state():
         ({"world": "highway", "highway": {"vehicles_count": "many"}}, "highway vehicles_count must be a number"),
         ({"world": "highway", "highway": {"vehicles_count": -3}}, "highway vehicles_count must be a number >= 0"),
         ({"world": "highway", "highway": {"vehicles_count": 2.5}}, "highway vehicles_count must be an integer"),
-        ({"controller": "sumo-acc", "world": "analytic"}, "controller sumo-acc needs world sumo or highway"),
+        ({"controller": "sumo-acc", "world": "analytic"}, "controller sumo-acc is SUMO's own model and needs world sumo or highway"),
+        ({"controller": "idm", "gains": "K1"}, "gains applies only to controller pid, pidb, got gains='K1' with controller='idm'"),
     ],
 )  # fmt: skip
 def test_bad_values_fail_with_one_line(overrides, message):
@@ -124,7 +126,7 @@ def test_bad_values_fail_with_one_line(overrides, message):
          "lead disturbances need world analytic"),
         ({"world": "sumo", "controller": "sumo-acc", "disturbances": ["actuator:bias(value=1)"]},
          "disturbances need a controller of bas_acc"),
-        ({"world": "sumo", "controller": "idm", "disturbances": ["sensor_D:bias(value=1)"]},
+        ({"world": "sumo", "controller": "sumo-idm", "disturbances": ["sensor_D:bias(value=1)"]},
          "disturbances need a controller of bas_acc"),
         ({"scenario": "nowhere"}, "unknown scenario 'nowhere'"),
     ],
@@ -143,7 +145,7 @@ def test_contradictions_are_refused(given, message):
 def test_an_option_the_controller_does_not_take_is_named_and_left_out(controller, option, value):
     with pytest.warns(ConfigWarning, match=re.escape(f"{option} is not used by controller")):
         cfg = resolve_run_config(world="analytic", controller=controller, **{option: value})
-    assert getattr(cfg, option) is None and option not in cfg.to_dict()
+    assert cfg.option(option) is None and option not in cfg.to_dict()
 
 
 def test_a_lead_without_initial_starts_the_lead_at_its_own_speed():

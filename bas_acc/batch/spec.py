@@ -55,7 +55,15 @@ _TABLES = ("batch", "base", "axes", "sample", "ranges")
 _BATCH_KEYS = ("name", "timeout_s")
 _SAMPLE_KEYS = ("n", "seed")
 _SET_BY_BATCH = ("out", "record")  # the batch decides where logs go, and always records
-_OPTIONS = sorted(set(FIELDS) - set(_SET_BY_BATCH))
+
+
+def _options() -> list[str]:
+    """What a spec may set or vary: the run fields and every registered controller's options."""
+    from bas_acc.controllers import declared_options
+
+    return sorted((set(FIELDS) - set(_SET_BY_BATCH)) | set(declared_options()))
+
+
 _MAX_RUNS = 1_000_000
 
 
@@ -151,7 +159,8 @@ def _parse(data: dict[str, Any], text: str, source: str, name: str) -> BatchSpec
     for key in base:
         if key in _SET_BY_BATCH:
             raise _SpecError(f"base.{key} is set by the batch (logs go to DIR/runs/<id>.mcap)")
-    _check_keys(base, "base", _OPTIONS)
+    options = _options()
+    _check_keys(base, "base", options)
     axes = {k: _axis_values(k, v) for k, v in _table(data, "axes").items()}
     ranges = _table(data, "ranges")
     sample = _table(data, "sample")
@@ -160,7 +169,7 @@ def _parse(data: dict[str, Any], text: str, source: str, name: str) -> BatchSpec
         for key in table:
             if key in _SET_BY_BATCH:
                 raise _SpecError(f"{where}.{key} is set by the batch, not a run option to vary")
-        _check_keys(table, where, _OPTIONS)
+        _check_keys(table, where, options)
     both = sorted(set(axes) & set(ranges))
     if both:
         raise _SpecError(f"{both[0]} is both in [axes] and [ranges]; vary it in one place")

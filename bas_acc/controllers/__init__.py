@@ -1,6 +1,7 @@
-"""ACC controllers: PIDB (the paper's), PID (no barrier), CLF-CBF-QP (Ames et al.), IDM.
+"""ACC controllers: PIDB (the paper's), PID, CLF-CBF-QP (Ames et al.), IDM, SUMO's ACC and IDM.
 
-Use :func:`make_controller` to build one by its command-line name.
+Every controller, built-in or a plugin's, is found through :data:`CONTROLLERS`, the
+entry-point group ``bas_acc.controllers``; :func:`make_controller` builds one by name.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from bas_acc.controllers.base import (
 )
 from bas_acc.controllers.cbf_qp import CBFQP, CBFBarrier
 from bas_acc.controllers.idm import IDM, IDMParams, idm_acceleration
-from bas_acc.controllers.observer import Observer
 from bas_acc.controllers.pid import PID
 from bas_acc.controllers.pidb import (
     K1,
@@ -27,7 +27,9 @@ from bas_acc.controllers.pidb import (
     paper_beta0,
     parse_gains,
 )
+from bas_acc.controllers.simulator import SimulatorModel, SumoACC, SumoIDM
 from bas_acc.errors import ConfigError
+from bas_acc.plugins import Option, Registry
 
 __all__ = [
     # interface (base.py)
@@ -41,7 +43,9 @@ __all__ = [
     "PID",
     "CBFQP",
     "IDM",
-    "Observer",
+    "SimulatorModel",
+    "SumoACC",
+    "SumoIDM",
     # their parameters
     "K1",
     "K2",
@@ -53,51 +57,50 @@ __all__ = [
     "IDMParams",
     "idm_acceleration",
     # registry
-    "CONTROLLER_NAMES",
+    "CONTROLLERS",
     "make_controller",
+    "declared_options",
 ]
 
-#: Names accepted by ``--controller`` (``sumo-acc`` is SUMO's own ACC, built by the SUMO world).
-CONTROLLER_NAMES: tuple[str, ...] = ("pidb", "pid", "cbf-qp", "idm", "sumo-acc")
-
-# "observer" is not a --controller choice: bas_acc.cosim.run uses it for sumo-acc runs.
-_FACTORIES: dict[str, Any] = {
-    "pidb": PIDB,
-    "pid": PID,
-    "cbf-qp": CBFQP,
-    "idm": IDM,
-    "observer": Observer,
-}
+#: Every controller, from the entry-point group ``bas_acc.controllers`` (built-ins included).
+CONTROLLERS = Registry("bas_acc.controllers", "controller")
 
 
 def make_controller(name: str, **options: Any) -> Controller:
-    """Build the controller called ``name`` with keyword ``options`` passed to its constructor.
+    """Build the controller ``name`` (a registered name or ``package.module:Class``).
 
     Parameters
     ----------
     name : str
-        One of :data:`CONTROLLER_NAMES` except ``"sumo-acc"``, or ``"observer"``
-        (a passive :class:`Observer`, used by the loop when the world drives the follower).
+        One of ``CONTROLLERS.names()``, or ``package.module:Class``.
     **options
-        Constructor keywords, e.g. ``gains="K1"``, ``v_d=22.0``, ``tau_d=1.8``.
+        Constructor keywords: ``v_d`` and ``tau_d`` (every controller takes them) and the
+        options the class declares (``options``), e.g. ``gains="K1"``.
 
     Raises
     ------
     ConfigError
-        For an unknown name, for ``"sumo-acc"`` (it needs ``--world sumo``), or for
-        options the controller does not take.
+        For an unknown name, a class that cannot be loaded, or options it does not take.
     """
-    if name == "sumo-acc":
-        raise ConfigError(
-            "controller='sumo-acc' is SUMO's built-in ACC and needs --world sumo; "
-            "the SUMO world builds it, not make_controller"
-        )
-    factory = _FACTORIES.get(name)
-    if factory is None:
-        raise ConfigError(
-            f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got controller={name!r}"
-        )
+    cls = CONTROLLERS.load(name)
     try:
-        return factory(**options)  # type: ignore[no-any-return]
+        return cls(**options)  # type: ignore[no-any-return]
     except TypeError as exc:
         raise ConfigError(f"bad option for controller={name!r}: {exc}") from None
+
+
+def declared_options() -> dict[str, tuple[Option, tuple[str, ...]]]:
+    """Every option a registered controller declares: name → (the Option, who declares it).
+
+    A plugin that cannot be loaded is left out here; its error shows when it is chosen.
+    """
+    out: dict[str, tuple[Option, tuple[str, ...]]] = {}
+    for name in CONTROLLERS.names():
+        try:
+            declared = CONTROLLERS.options(name)
+        except ConfigError:
+            continue
+        for option in declared:
+            first, owners = out.get(option.name, (option, ()))
+            out[option.name] = (first, (*owners, name))
+    return out

@@ -14,7 +14,9 @@ from __future__ import annotations
 from bas_acc.controllers._common import check_positive
 from bas_acc.controllers.base import Command, Observation, no_barrier_state
 from bas_acc.controllers.pidb import K2, parse_gains
+from bas_acc.core.gains import gains_text
 from bas_acc.errors import ConfigError
+from bas_acc.plugins import Option
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration
 
 __all__ = ["PID"]
@@ -42,6 +44,9 @@ class PID:
     """
 
     name = "pid"
+    options = (
+        Option("gains", str, "K2", help="K1 | K2 | KP,KI,KD,KB", check=gains_text),  # KB unused
+    )
 
     def __init__(
         self,

@@ -28,9 +28,10 @@ from bas_acc.controllers._common import (
     integrate_reciprocal_barrier,
 )
 from bas_acc.controllers.base import Command, Observation
-from bas_acc.core.gains import K1, K2
+from bas_acc.core.gains import K1, K2, gains_text
 from bas_acc.core.gains import parse_gains as _core_parse_gains
 from bas_acc.errors import ConfigError
+from bas_acc.plugins import Option
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration, resistance
 
 __all__ = [
@@ -210,6 +211,17 @@ class PIDB:
     """
 
     name = "pidb"
+    options = (
+        Option("gains", str, "K2", help="K1 | K2 | KP,KI,KD,KB", check=gains_text),
+        Option("gamma", float, 1.0, minimum=0.0, exclusive=True, help="barrier-state gain γ"),
+        Option(
+            "barrier_mode",
+            str,
+            "integrated",
+            choices=("integrated", "computed"),
+            help="z integrated, or computed as β(x) − β0",
+        ),  # fmt: skip
+    )  # the run options (besides v_d, tau_d), from --gains/--gamma/--barrier-mode or a TOML
 
     def __init__(
         self,

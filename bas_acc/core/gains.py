@@ -6,7 +6,7 @@ import math
 
 from bas_acc.errors import ConfigError
 
-__all__ = ["Gains", "K1", "K2", "GAIN_PRESETS", "parse_gains"]
+__all__ = ["Gains", "K1", "K2", "GAIN_PRESETS", "parse_gains", "gains_text"]
 
 Gains = tuple[float, float, float, float]
 
@@ -42,3 +42,14 @@ def parse_gains(text: str) -> Gains:
     if not all(math.isfinite(v) for v in values):
         raise ConfigError(f"gains must be finite, got gains={text!r}")
     return values  # type: ignore[return-value]
+
+
+def gains_text(value: str | list[float] | tuple[float, ...]) -> str:
+    """The text form of gains as a run option: ``K1``, ``K2`` or ``KP,KI,KD,KB`` (checked).
+
+    A list of four numbers (a TOML array) is joined with commas.
+    """
+    text = ",".join(str(v) for v in value) if isinstance(value, (list, tuple)) else value
+    parse_gains(text)
+    key = text.strip()
+    return key.upper() if key.upper() in GAIN_PRESETS else key

@@ -55,7 +55,7 @@ from types import MappingProxyType
 from typing import Any
 
 from bas_acc.cosim.scenarios import SCENARIO_ROOT
-from bas_acc.cosim.sumo import EgoModel, SumoWorld
+from bas_acc.cosim.sumo import MODEL_VTYPES, EgoModel, SumoWorld
 from bas_acc.cosim.world import WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, check_positive
 from bas_acc.vehicle import FollowerState
@@ -73,7 +73,6 @@ HIGHWAY_SUMO_ROOT = SCENARIO_ROOT / "highway_env"
 MAX_LANES = 6
 _ROAD_LENGTH = 10_000.0  # [m] highway-env's straight_road_network default, and the SUMO edge
 _LANE_WIDTH = 4.0  # [m] highway-env's StraightLane.DEFAULT_WIDTH
-_EGO_TYPES = {"sumo-acc": "ego_acc", "idm": "ego_idm"}
 _OWN_KEYS = ("env", "simulation_frequency", "initial_time_headway", "fast_neighbours")
 _REFUSED_KEYS = {
     "policy_frequency": "the world steps highway-env's road at simulation_frequency itself",
@@ -331,7 +330,7 @@ class HighwayWorld:
             cfg = settings
             settings = cfg.highway
             dt, seed = cfg.dt, cfg.seed
-            ego_type = _EGO_TYPES.get(cfg.controller.value)
+            ego_type = MODEL_VTYPES.get(cfg.simulator_model)
             ego_model = EgoModel.SUMO if ego_type else EgoModel.EXTERNAL
         if not isinstance(settings, HighwayConfig):
             settings = HighwayConfig.from_mapping(settings)  # type: ignore[arg-type]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bas_acc.config import ControllerKind, RunConfig, WorldKind, resolve_run_config
+from bas_acc.config import RunConfig, WorldKind, resolve_run_config
 from bas_acc.cosim.loop import RunResult, simulate
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
 
@@ -28,9 +28,6 @@ __all__ = [
     "run",
     "default_log_path",
 ]
-
-# In SUMO the baselines are SUMO's own car-following models (vTypes in every scenario).
-_SUMO_EGO_TYPES = {ControllerKind.SUMO_ACC: "ego_acc", ControllerKind.IDM: "ego_idm"}
 
 
 @dataclass
@@ -51,18 +48,12 @@ def _load_scenario(cfg: RunConfig) -> Any:
 
 
 def build_controller(cfg: RunConfig) -> Any:
-    """The controller named by the configuration (``sumo-acc`` is a passive observer)."""
+    """The controller named by the configuration, with its options and the run's v_d, τ_d."""
     from bas_acc.controllers import make_controller
 
-    if cfg.world is not WorldKind.ANALYTIC and cfg.controller in _SUMO_EGO_TYPES:
-        return make_controller("observer")
-    options: dict[str, Any] = {"v_d": cfg.v_desired, "tau_d": cfg.tau_d}
-    if cfg.controller in (ControllerKind.PIDB, ControllerKind.PID):
-        options["gains"] = cfg.gains
-    if cfg.controller is ControllerKind.PIDB:
-        options["gamma"] = cfg.gamma
-        options["barrier_mode"] = cfg.barrier_mode.value  # type: ignore[union-attr]
-    return make_controller(cfg.controller.value, **options)
+    return make_controller(
+        cfg.controller, v_d=cfg.v_desired, tau_d=cfg.tau_d, **cfg.controller_options
+    )
 
 
 def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
@@ -82,7 +73,9 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
         from bas_acc.cosim.sumo import SumoWorld
 
         path = Path(cfg.sumo_config) if cfg.sumo_config else _load_scenario(cfg).sumocfg
-        ego_type = _SUMO_EGO_TYPES.get(cfg.controller)
+        from bas_acc.cosim.sumo import MODEL_VTYPES
+
+        ego_type = MODEL_VTYPES.get(cfg.simulator_model)
         return SumoWorld(
             path,
             ego_id=cfg.ego,
@@ -92,8 +85,9 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
             ego_type=ego_type,
         )
     from bas_acc.cosim.highway import HighwayWorld
+    from bas_acc.cosim.sumo import MODEL_VTYPES
 
-    ego_type = _SUMO_EGO_TYPES.get(cfg.controller)
+    ego_type = MODEL_VTYPES.get(cfg.simulator_model)
     return HighwayWorld(
         cfg.highway,
         dt=cfg.dt,
@@ -107,7 +101,7 @@ def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
     """``logs/<time>-<scenario>-<controller>.mcap``."""
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
     name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario or cfg.world.value
-    return Path(folder) / f"{stamp}-{name}-{cfg.controller.value}.mcap"
+    return Path(folder) / f"{stamp}-{name}-{cfg.controller.replace(':', '.')}.mcap"
 
 
 def _versions() -> dict[str, str]:
@@ -185,9 +179,7 @@ def run(
             disturbance=disturbance,
             seed=cfg.seed,
             initial=first,
-            follower_driven_by_world=(
-                cfg.world is not WorldKind.ANALYTIC and cfg.controller in _SUMO_EGO_TYPES
-            ),
+            follower_driven_by_world=bool(cfg.simulator_model),
             progress=progress,
         )
     finally:

@@ -56,7 +56,11 @@ from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, WorldFatalError, check_positive
 from bas_acc.vehicle import FollowerState
 
-__all__ = ["EgoModel", "SumoWorld", "sumo_binary"]
+__all__ = ["EgoModel", "SumoWorld", "sumo_binary", "MODEL_VTYPES"]
+
+#: SUMO's own car-following models a controller can hand ego to (``simulator_model``), and
+#: the ego vType of every bundled scenario that uses each.
+MODEL_VTYPES = {"ACC": "ego_acc", "IDM": "ego_idm"}
 
 _INF = math.inf
 _MSG_RE = re.compile(r"^(Warning|Error): (.*)$")

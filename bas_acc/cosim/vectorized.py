@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bas_acc.config import ControllerKind, RunConfig, WorldKind
+from bas_acc.config import RunConfig, WorldKind
 from bas_acc.errors import ConfigError
 
 __all__ = ["REASONS", "BatchResult", "supports", "lead_trajectory", "simulate_batch"]
@@ -73,8 +73,8 @@ def supports(cfg: RunConfig) -> str | None:
     """``None`` if :func:`simulate_batch` can run ``cfg``, else why not (one line)."""
     if cfg.world is not WorldKind.ANALYTIC:
         return f"world {cfg.world.value} (only analytic)"
-    if cfg.controller not in (ControllerKind.PIDB, ControllerKind.PID):
-        return f"controller {cfg.controller.value} (only pidb, pid)"
+    if cfg.controller not in ("pidb", "pid"):
+        return f"controller {cfg.controller} (only pidb, pid)"
     for spec in cfg.disturbances:
         channel = spec.split(":", 1)[0].strip()
         if channel not in _VECTOR_CHANNELS:

@@ -84,7 +84,7 @@ def test_samples_are_seeded_and_follow_numpy_generator():
     first = [r for r in a.runs if r.params["controller"] == "pidb"]
     assert [r.config.tau_d for r in first] == list(tau)
     assert [r.config.seed for r in first] == list(seeds)
-    assert [r.config.gains for r in first] == list(gains)
+    assert [r.config.option("gains") for r in first] == list(gains)
     # the same draws for every grid point (paired comparison)
     second = [r for r in a.runs if r.params["controller"] == "pid"]
     assert [r.config.tau_d for r in second] == list(tau)
@@ -97,7 +97,13 @@ def test_points_resolving_to_one_configuration_are_one_run():
     assert [r.number for r in s.runs] == [1, 2]
 
 
-ALLOWED = ", ".join(sorted(f for f in RunConfig.__dataclass_fields__ if f not in ("out", "record")))
+# the run fields (not out/record, set by the batch) and the options the controllers declare
+ALLOWED = ", ".join(
+    sorted(
+        {f for f in RunConfig.__dataclass_fields__ if f not in ("out", "record")}
+        | {"gains", "gamma", "barrier_mode"}
+    )
+)
 
 
 @pytest.mark.parametrize(
@@ -115,7 +121,8 @@ ALLOWED = ", ".join(sorted(f for f in RunConfig.__dataclass_fields__ if f not in
         (
             '[axes]\ncontroller = ["pidb", "lqr"]',
             "batch.toml: run 2 (controller='lqr'): controller must be one of "
-            "pidb, pid, cbf-qp, idm, sumo-acc, got controller='lqr'",
+            "cbf-qp, idm, pid, pidb, sumo-acc, sumo-idm or package.module:Class, "
+            "got controller='lqr'",
         ),
         (
             "[base]\nduraton = 5",
@@ -183,8 +190,8 @@ def test_sample_example_expands_to_600_checked_runs():
     assert s.axes == ("controller", "tau_d", "gamma", "seed", "gains")
     taus = [r.config.tau_d for r in s.runs]
     assert min(taus) >= 1.5 and max(taus) <= 2.5
-    qp = [r.config for r in s.runs if r.config.controller.value == "cbf-qp"]
-    assert {r.config.gains for r in s.runs if r.config not in qp} == {"K1", "K2"}
+    qp = [r.config for r in s.runs if r.config.controller == "cbf-qp"]
+    assert {r.config.option("gains") for r in s.runs if r.config not in qp} == {"K1", "K2"}
     # cbf-qp takes no gains and no gamma: left out of its runs, and said once
-    assert {(c.gains, c.gamma) for c in qp} == {(None, None)}
+    assert {(c.option("gains"), c.option("gamma")) for c in qp} == {(None, None)}
     assert any(w.startswith("gains is not used by controller cbf-qp") for w in s.warnings)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 import re
+import tomllib
+from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
@@ -11,24 +14,28 @@ from hypothesis import strategies as st
 
 from bas_acc.controllers import (
     CBFQP,
-    CONTROLLER_NAMES,
+    CONTROLLERS,
     IDM,
     PID,
     PIDB,
     Controller,
     Observation,
+    SumoACC,
+    SumoIDM,
+    declared_options,
     make_controller,
 )
 from bas_acc.controllers._common import integrate_reciprocal_barrier
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import resistance
 
+BUILT_INS = {"pidb": PIDB, "pid": PID, "cbf-qp": CBFQP, "idm": IDM, "sumo-acc": SumoACC,
+             "sumo-idm": SumoIDM}  # fmt: skip
 
-@pytest.mark.parametrize(
-    ("name", "cls"), [("pidb", PIDB), ("pid", PID), ("cbf-qp", CBFQP), ("idm", IDM)]
-)
+
+@pytest.mark.parametrize(("name", "cls"), list(BUILT_INS.items()))
 def test_make_controller_builds_each(name, cls):
-    c = make_controller(name)
+    c = make_controller(name, v_d=20.0, tau_d=2.0)  # every controller takes the run's v_d, tau_d
     assert isinstance(c, cls)
     assert isinstance(c, Controller)
     assert c.name == name
@@ -40,29 +47,42 @@ def test_make_controller_builds_each(name, cls):
     assert "z" in state and "beta" in state
 
 
+def test_the_registry_is_the_entry_points_of_pyproject():
+    # read independently of importlib.metadata: the built-ins take the plugins' road
+    project = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())
+    group = project["project"]["entry-points"]["bas_acc.controllers"]
+    assert set(CONTROLLERS.names()) >= set(group) == set(BUILT_INS)
+    for name, target in group.items():
+        module, _, attr = target.partition(":")
+        assert CONTROLLERS.load(name) is getattr(importlib.import_module(module), attr)
+
+
 def test_make_controller_passes_options():
     c = make_controller("pidb", gains="K1", tau_d=2.0, barrier_mode="computed")
     assert c.gains == (50000.0, 5.0, 50000.0, 50000.0)
     assert c.tau_d == 2.0
 
 
-def test_names_match_the_command_line():
-    assert CONTROLLER_NAMES == ("pidb", "pid", "cbf-qp", "idm", "sumo-acc")
+def test_options_are_declared_once_and_shared_by_name():
+    owners = declared_options()
+    assert owners["gains"][1] == ("pid", "pidb")
+    assert owners["gamma"][1] == ("pidb",) and owners["gamma"][0].default == 1.0
+    assert owners["barrier_mode"][0].choices == ("integrated", "computed")
 
 
 def test_unknown_controller_is_a_clear_error():
-    with pytest.raises(
-        ConfigError,
-        match=re.escape(
-            "controller must be one of pidb, pid, cbf-qp, idm, sumo-acc, got controller='x'"
-        ),
-    ):
+    with pytest.raises(ConfigError, match=re.escape(
+        "controller must be one of cbf-qp, idm, pid, pidb, sumo-acc, sumo-idm or "
+        "package.module:Class, got controller='x'"
+    )):  # fmt: skip
         make_controller("x")
 
 
-def test_sumo_acc_needs_the_sumo_world():
-    with pytest.raises(ConfigError, match=re.escape("needs --world sumo")):
-        make_controller("sumo-acc")
+def test_a_reference_that_does_not_load_is_a_clear_error():
+    with pytest.raises(ConfigError, match=re.escape("controller 'nowhere.mod:X' cannot be loaded")):
+        make_controller("nowhere.mod:X")
+    with pytest.raises(ConfigError, match=re.escape("must name a class")):
+        make_controller("math:pi")
 
 
 def test_unknown_option_is_a_clear_error():
@@ -70,19 +90,57 @@ def test_unknown_option_is_a_clear_error():
         make_controller("pid", gamma=1.0)
 
 
-@pytest.mark.parametrize("name", ["pidb", "pid", "cbf-qp", "idm", "observer"])
-def test_every_controller_takes_the_run_options(name):
-    """bas_acc.cosim.run passes v_d and tau_d to every controller."""
-    make_controller(name, v_d=20.0, tau_d=2.0)
+def test_simulator_models_command_nothing():
+    for cls in (SumoACC, SumoIDM):
+        c = cls()
+        obs = Observation(t=0.0, v_f=18.0, a_f=0.3, F=900.0)
+        c.reset(obs)
+        cmd = c.step(obs, 0.01)
+        assert (cmd.u, cmd.F, cmd.a_cmd) == (0.0, 900.0, 0.3)
+        assert c.internal_state() == {"z": None, "beta": None}
+    assert (SumoACC.simulator_model, SumoIDM.simulator_model) == ("ACC", "IDM")
 
 
-def test_observer_commands_nothing():
-    c = make_controller("observer")
-    obs = Observation(t=0.0, v_f=18.0, a_f=0.3, F=900.0)
-    c.reset(obs)
-    cmd = c.step(obs, 0.01)
-    assert (cmd.u, cmd.F, cmd.a_cmd) == (0.0, 900.0, 0.3)
-    assert c.internal_state() == {"z": None, "beta": None}
+_QUICK = """
+from bas_acc.controllers import command_from_acceleration
+from bas_acc.plugins import Option
+
+
+class Proportional:
+    name = "proportional"
+    options = (Option("k", float, 0.5, unit="1/s", minimum=0.0, exclusive=True),)
+
+    def __init__(self, *, v_d, tau_d, k):
+        self.v_d, self.k = v_d, k
+
+    def reset(self, obs):
+        pass
+
+    def step(self, obs, dt):
+        return command_from_acceleration(obs, self.k * (self.v_d - obs.v_f), dt)
+
+    def internal_state(self):
+        return {"z": None, "beta": None}
+"""
+
+
+def test_a_controller_named_by_module_and_class_runs_with_its_options(tmp_path, monkeypatch):
+    from bas_acc.config import resolve_run_config
+    from bas_acc.cosim.run import run
+    from bas_acc.log import read_log
+
+    (tmp_path / "quick_acc.py").write_text(_QUICK)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cfg = resolve_run_config(world="analytic", controller="quick_acc:Proportional", k=2.0,
+                             duration=2.0)  # fmt: skip
+    assert cfg.controller_options == {"k": 2.0}
+    run(cfg, out=tmp_path / "p.mcap")
+    log = read_log(tmp_path / "p.mcap")
+    assert log.run_config["controller"] == "quick_acc:Proportional" and log.run_config["k"] == 2.0
+    v = log.topic("/ego/state")["v"]
+    assert v[-1] > v[0]  # 18 m/s, v_d = 22 m/s: it accelerates
+    with pytest.raises(ConfigError, match=re.escape("k must be > 0 [1/s], got k=-1")):
+        resolve_run_config(world="analytic", controller="quick_acc:Proportional", k=-1)
 
 
 # ---------------------------------------------------------------- the integrator

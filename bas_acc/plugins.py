@@ -1,0 +1,197 @@
+"""Plugins: registries filled from entry points, and the options a plugin declares.
+
+A registry (one per concept: :data:`bas_acc.controllers.CONTROLLERS`, the worlds)
+lists the entry points of its group, bas_acc's own built-ins the same way as any
+other package's, as Gymnasium does for environments and pytest for plugins. A
+plugin class declares the run options it takes once, as :class:`Option` objects; the
+run configuration, the TOML files and the command line take them from there.
+
+A package adds a controller without editing bas_acc::
+
+    [project.entry-points."bas_acc.controllers"]
+    linear-cth = "my_acc.cth:LinearCTH"
+
+and ``package.module:Class`` names one directly, for quick experiments.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from bas_acc.errors import ConfigError
+
+__all__ = ["Option", "Registry", "check_options"]
+
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_REFERENCE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+
+
+@dataclass(frozen=True)
+class Option:
+    """One run option a plugin takes: its name, type, default, unit and domain.
+
+    ``kind`` is ``float``, ``int``, ``str`` or ``bool``. Numbers must be finite and
+    at least ``minimum`` (above it if ``exclusive``); strings one of ``choices``
+    when given. ``check`` is an extra validator (for example a gains parser) that
+    raises :class:`ConfigError` and may normalize the value.
+    """
+
+    name: str
+    kind: type
+    default: Any
+    unit: str = ""
+    help: str = ""
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    exclusive: bool = False
+    check: Any = None
+
+    def __post_init__(self) -> None:
+        if not _NAME.match(self.name):
+            raise ValueError(f"option names are snake_case identifiers, got {self.name!r}")
+        if self.kind not in (float, int, str, bool):
+            raise ValueError(f"option kind must be float, int, str or bool, got {self.kind!r}")
+
+    def parse(self, value: Any) -> Any:
+        """``value`` checked against the type and domain; raises a one-line ConfigError."""
+        name = self.name
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(f"{name} must be true or false, got {name}={value!r}")
+        elif self.kind in (int, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{name} must be a number, got {name}={value!r}")
+            if self.kind is int and not isinstance(value, int):
+                raise ConfigError(f"{name} must be an integer, got {name}={value!r}")
+            if not math.isfinite(value):
+                raise ConfigError(f"{name} must be a finite number, got {name}={value!r}")
+            low = self.minimum
+            if low is not None and (value <= low if self.exclusive else value < low):
+                op = ">" if self.exclusive else ">="
+                raise ConfigError(
+                    f"{name} must be {op} {low:g}{self.unit_text}, got {name}={value!r}"
+                )
+            value = self.kind(value)
+        elif self.kind is str:
+            if self.check is None or not isinstance(value, (list, tuple)):
+                if not isinstance(value, str) or not value.strip():
+                    raise ConfigError(f"{name} must be a non-empty string, got {name}={value!r}")
+                value = value.strip()
+            if self.choices:
+                if value.lower() not in self.choices:
+                    allowed = ", ".join(self.choices)
+                    raise ConfigError(f"{name} must be one of {allowed}, got {name}={value!r}")
+                value = value.lower()
+        if self.check is not None:
+            value = self.check(value)
+        return value
+
+    @property
+    def unit_text(self) -> str:
+        """`` [unit]`` for messages, or empty."""
+        return f" [{self.unit}]" if self.unit else ""
+
+    def describe(self) -> str:
+        """One line for help texts: ``gamma (float, default 1) barrier-state gain``."""
+        what = "/".join(self.choices) if self.choices else self.kind.__name__
+        default = "" if self.default is None else f", default {self.default}"
+        unit = f" [{self.unit}]" if self.unit else ""
+        return f"{self.name} ({what}{default}){unit} {self.help}".strip()
+
+
+def check_options(owner: str, declared: Iterable[Option], given: dict[str, Any]) -> dict[str, Any]:
+    """``given`` checked against ``declared``, defaults filled in; unknown names refused."""
+    by_name = {o.name: o for o in declared}
+    unknown = sorted(set(given) - set(by_name))
+    if unknown:
+        takes = ", ".join(by_name) or "no options"
+        raise ConfigError(f"{owner} takes {takes}, got {unknown[0]}={given[unknown[0]]!r}")
+    out: dict[str, Any] = {}
+    for name, option in by_name.items():
+        value = given.get(name, option.default)
+        out[name] = None if value is None else option.parse(value)
+    return out
+
+
+class Registry:
+    """Named plugin classes from the entry-point group ``group`` (``what``: for messages).
+
+    :meth:`load` also takes ``package.module:Class``. The entry points are read
+    once, on first use; two packages registering one name is an error naming both.
+    """
+
+    def __init__(self, group: str, what: str) -> None:
+        self.group = group
+        self.what = what
+        self._entries: dict[str, importlib.metadata.EntryPoint] | None = None
+        self._loaded: dict[str, type] = {}
+
+    def _read(self) -> dict[str, importlib.metadata.EntryPoint]:
+        if self._entries is None:
+            entries: dict[str, importlib.metadata.EntryPoint] = {}
+            for ep in importlib.metadata.entry_points(group=self.group):
+                other = entries.get(ep.name)
+                if other is not None and other.value != ep.value:
+                    raise ConfigError(
+                        f"{self.what} {ep.name!r} is registered twice: {other.value} and {ep.value}"
+                    )
+                entries[ep.name] = ep
+            if not entries:
+                raise ConfigError(
+                    f"no {self.what}s registered in entry-point group {self.group!r}: "
+                    "is bas_acc installed (pip install -e .)?"
+                )
+            self._entries = entries
+        return self._entries
+
+    def names(self) -> tuple[str, ...]:
+        """Every registered name, sorted."""
+        return tuple(sorted(self._read()))
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and (name in self._read() or bool(_REFERENCE.match(name)))
+
+    def load(self, name: str) -> type:
+        """The class registered as ``name``, or named by ``package.module:Class``."""
+        if name in self._loaded:
+            return self._loaded[name]
+        entries = self._read()
+        if name in entries:
+            try:
+                cls = entries[name].load()
+            except Exception as exc:  # a broken plugin: say which, in one line
+                raise ConfigError(
+                    f"{self.what} {name!r} ({entries[name].value}) cannot be loaded: "
+                    f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+                ) from None
+        elif _REFERENCE.match(name):
+            module, _, attr = name.partition(":")
+            try:
+                cls = getattr(importlib.import_module(module), attr)
+            except (ImportError, AttributeError) as exc:
+                raise ConfigError(f"{self.what} {name!r} cannot be loaded: {exc}") from None
+        else:
+            raise ConfigError(
+                f"{self.what} must be one of {', '.join(self.names())} or package.module:Class, "
+                f"got {self.what}={name!r}"
+            )
+        if not isinstance(cls, type):
+            raise ConfigError(f"{self.what} {name!r} must name a class, got {cls!r}")
+        self._loaded[name] = cls
+        return cls
+
+    def options(self, name: str) -> tuple[Option, ...]:
+        """The options the class ``name`` declares (``options`` class attribute)."""
+        declared = tuple(getattr(self.load(name), "options", ()))
+        for o in declared:
+            if not isinstance(o, Option):
+                raise ConfigError(
+                    f"{self.what} {name!r} declares an option that is not an Option: {o!r}"
+                )
+        return declared
