@@ -97,6 +97,7 @@ def test_analytic_defaults_are_the_papers_initial_state():
         ({"world": "highway", "highway": {"vehicles_count": "many"}}, "highway vehicles_count must be a number"),
         ({"world": "highway", "highway": {"vehicles_count": -3}}, "highway vehicles_count must be a number >= 0"),
         ({"world": "highway", "highway": {"vehicles_count": 2.5}}, "highway vehicles_count must be an integer"),
+        ({"world": "highway", "highway": {"vehicles_count": 10**9}}, "highway vehicles_count must be at most 1000"),
         ({"controller": "sumo-acc", "world": "analytic"}, "controller sumo-acc is SUMO's own model and needs world sumo or highway"),
         ({"controller": "idm", "gains": "K1"}, "gains applies only to controller pid, pidb, got gains='K1' with controller='idm'"),
     ],

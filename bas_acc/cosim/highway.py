@@ -80,6 +80,11 @@ _REFUSED_KEYS = {
 }
 
 
+# Bounds on env options whose size is the run's cost (25 vehicles already run at ~1.4x real
+# time when stepped at 100 Hz): past these, a typo, not an experiment.
+_MAX_ENV_OPTION = {"vehicles_count": 1000, "controlled_vehicles": 100}
+
+
 @functools.lru_cache(maxsize=16)
 def env_defaults(env: str) -> dict[str, Any]:
     """The ``default_config()`` of the highway-env id ``env`` (ConfigError if unknown)."""
@@ -116,6 +121,8 @@ def _check_env_option(key: str, value: Any, default: Any) -> None:
             raise bad("a finite number")
         if default >= 0 and value < 0:
             raise bad("a number >= 0")
+        if key in _MAX_ENV_OPTION and value > _MAX_ENV_OPTION[key]:
+            raise bad(f"at most {_MAX_ENV_OPTION[key]}")
     elif isinstance(default, str) and not isinstance(value, str):
         raise bad("a string")
     elif isinstance(default, (list, tuple)) and not isinstance(value, (list, tuple)):
