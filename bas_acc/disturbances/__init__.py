@@ -1,10 +1,10 @@
 """Disturbance injectors for IS³ tests: actuator, sensor and lead behaviour, seeded."""
 
+from bas_acc.disturbances.channels import Channel
 from bas_acc.disturbances.shapes import (
     CONSTANTS,
     DEFAULT_DT,
     Bias,
-    Channel,
     ChannelDisturbance,
     Decaying,
     DisturbanceSet,

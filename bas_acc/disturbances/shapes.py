@@ -28,12 +28,12 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from enum import StrEnum
 from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bas_acc.disturbances.channels import CHANNEL_CODE, Channel
 from bas_acc.errors import ConfigError
 from bas_acc.lead.scripted import LeadProfile, number_text
 from bas_acc.vehicle import PAPER_VEHICLE
@@ -51,20 +51,6 @@ DEFAULT_DT = 0.01  # [s] control period assumed for hold=0 when make_disturbance
 EPS_T = 1e-9  # [s] a time within EPS_T before a block edge or event counts as past it
 CHUNK = 4096  # draws generated at once, by chunk index = block // CHUNK
 _CHUNK_BITS = 12
-
-
-class Channel(StrEnum):
-    """Where a disturbance enters the loop."""
-
-    ACTUATOR = "actuator"  # added to u = Ḟ [N/s]
-    ACTUATOR_FORCE = "actuator_force"  # added to the wheel force F [N]
-    SENSOR_D = "sensor_D"  # added to the measured gap [m]
-    SENSOR_V = "sensor_v"  # added to the measured follower speed [m/s]
-    LEAD = "lead"  # lead behaviour, applied by the world with perturb_lead
-
-
-_CHANNEL_CODE = {Channel.ACTUATOR: 1, Channel.ACTUATOR_FORCE: 2, Channel.SENSOR_D: 3,
-                 Channel.SENSOR_V: 4, Channel.LEAD: 5}  # fmt: skip
 
 
 # ---------------------------------------------------------------------------- shapes
@@ -610,7 +596,7 @@ class DisturbanceSet:
         self._keys: list[list[tuple[int, int] | None]] = []
         self._slots: tuple[list[_Item], ...] = ([], [], [])
         for text, cd in zip(self.specs, self.channels, strict=True):
-            code, keys = _CHANNEL_CODE[cd.channel], []
+            code, keys = CHANNEL_CODE[cd.channel], []
             for term in cd.terms:
                 keys.append((code, count.get(cd.channel, 0)) if term.random else None)  # type: ignore[attr-defined]
                 count[cd.channel] = count.get(cd.channel, 0) + bool(keys[-1])
