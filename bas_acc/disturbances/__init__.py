@@ -1,13 +1,13 @@
 """Disturbance injectors for IS³ tests: actuator, sensor and lead behaviour, seeded."""
 
 from bas_acc.disturbances.channels import Channel
+from bas_acc.disturbances.injector import DisturbanceSet, make_disturbance, realize
 from bas_acc.disturbances.shapes import (
     CONSTANTS,
     DEFAULT_DT,
     Bias,
     ChannelDisturbance,
     Decaying,
-    DisturbanceSet,
     Gauss,
     LeadBrake,
     LeadEvent,
@@ -18,10 +18,8 @@ from bas_acc.disturbances.shapes import (
     Sine,
     Step,
     Uniform,
-    make_disturbance,
     parse_disturbance,
     perturb_lead,
-    realize,
 )
 
 __all__ = [
