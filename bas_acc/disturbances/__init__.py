@@ -2,9 +2,8 @@
 
 from bas_acc.disturbances.channels import Channel
 from bas_acc.disturbances.injector import DisturbanceSet, make_disturbance, realize
+from bas_acc.disturbances.parse import CONSTANTS, DEFAULT_DT, parse_disturbance
 from bas_acc.disturbances.shapes import (
-    CONSTANTS,
-    DEFAULT_DT,
     Bias,
     ChannelDisturbance,
     Decaying,
@@ -18,7 +17,6 @@ from bas_acc.disturbances.shapes import (
     Sine,
     Step,
     Uniform,
-    parse_disturbance,
     perturb_lead,
 )
 
