@@ -15,8 +15,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bas_acc.disturbances.channels import CHANNEL_CODE, Channel
+from bas_acc.disturbances.lead import LeadEvent
 from bas_acc.disturbances.parse import parse_disturbance
-from bas_acc.disturbances.shapes import EPS_T, LeadEvent, Shape
+from bas_acc.disturbances.shapes import EPS_T, Shape
 from bas_acc.errors import ConfigError
 
 __all__ = ["DisturbanceSet", "make_disturbance", "realize"]

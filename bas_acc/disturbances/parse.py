@@ -15,13 +15,12 @@ import math
 import re
 
 from bas_acc.disturbances.channels import Channel
+from bas_acc.disturbances.lead import LeadBrake, LeadStopGo
 from bas_acc.disturbances.shapes import (
     Bias,
     ChannelDisturbance,
     Decaying,
     Gauss,
-    LeadBrake,
-    LeadStopGo,
     Pulse,
     Sine,
     Step,

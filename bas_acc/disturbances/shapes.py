@@ -1,24 +1,11 @@
-"""Disturbance injectors for IS³ tests: actuator, sensor and lead behaviour, seeded.
+"""Disturbance signals ``d(t)`` on one channel, each with its sup-norm, and their sum.
 
-A disturbance is one text spec per channel, a sum of shapes::
-
-    actuator:uniform(amp=10*M*g, hold=0.1)
-    sensor_D:gauss(sigma=0.5, clip=1.5)+bias(value=0.2)
-    lead:brake(at=30, decel=6, hold=3)
-
-Channels: ``actuator`` adds to ``u = Ḟ`` [N/s] (the paper's disturbance);
-``actuator_force`` is an offset ``d_F`` [N] on the wheel force ``F``, fed to the
-loop as the force rate ``(d_F(t+dt) − d_F(t))/dt`` so that the integrated ``F``
-carries ``d_F(t_k)`` at every step time ``t_k > 0`` (``d_F(0) = 0``: the offset
-enters during the first step); ``sensor_D`` [m] and ``sensor_v`` [m/s] add to the
-measured gap and follower speed; ``lead`` perturbs a scripted lead profile
-(:func:`perturb_lead`). Parameter values are numbers or products/quotients of
-numbers and the constants ``M`` = 1650 [kg] and ``g`` = 9.81 [m/s²].
-
-Every shape knows its sup-norm ‖d‖∞ from its parameters. Random shapes hold one
-draw per block ``k = floor((t + 1e-9)/hold)``; the draw is a function of (seed,
-channel, term, k) only, never of how often :meth:`DisturbanceSet.sample` ran, so
-every world, time step and machine sees the same realization (same NumPy).
+Every shape knows its sup-norm ‖d‖∞ exactly from its parameters, so a test can state
+the disturbance bound it applies. Random shapes hold one draw per block
+``k = floor((t + EPS_T)/hold)``, taken from NumPy's PCG64 seeded with (seed, stream key,
+``k // CHUNK``): a function of those only, never of how often or in which order ``d`` is
+evaluated, so every world, time step and machine sees the same realization (same NumPy).
+:class:`Params` (range checks, sup-norm, canonical text) is shared with the lead events.
 """
 
 from __future__ import annotations
@@ -33,13 +20,12 @@ from numpy.typing import NDArray
 
 from bas_acc.disturbances.channels import Channel
 from bas_acc.errors import ConfigError
-from bas_acc.lead.scripted import LeadProfile, number_text
+from bas_acc.lead.scripted import number_text
 
 __all__ = [
     "EPS_T", "CHUNK",  # time tolerance and draw chunks
-    "Shape", "Uniform", "Decaying", "Sine", "Step", "Pulse", "Gauss", "Bias",  # signal shapes
+    "Params", "Shape", "Uniform", "Decaying", "Sine", "Step", "Pulse", "Gauss", "Bias",
     "ChannelDisturbance",
-    "LeadEvent", "LeadBrake", "LeadStopGo", "PerturbedLead", "perturb_lead",  # lead behaviour
 ]  # fmt: skip
 
 EPS_T = 1e-9  # [s] a time within EPS_T before a block edge or event counts as past it
@@ -47,11 +33,12 @@ CHUNK = 4096  # draws generated at once, by chunk index = block // CHUNK
 _CHUNK_BITS = 12
 
 
-# ---------------------------------------------------------------------------- shapes
+class Params:
+    """Frozen-dataclass mixin: range checks from ``_rules``, sup-norm, canonical text.
 
-
-class _Params:
-    """Frozen-dataclass mixin: range checks from ``_rules``, sup-norm, canonical text."""
+    The base of the shapes and of the lead events; a subclass sets ``name`` and the
+    hooks ``_rules``, ``_sup`` and ``_prefix``.
+    """
 
     name: ClassVar[str] = ""
     _prefix: ClassVar[str] = ""  # "lead " for lead events, in messages
@@ -92,7 +79,7 @@ class _Params:
         return cls._prefix + cls.name
 
 
-class Shape(_Params):
+class Shape(Params):
     """A disturbance signal ``d(t)`` on one channel, in that channel's unit."""
 
     def evaluator(self, seed: int, key: tuple[int, int]) -> Callable[[float], float]:
@@ -292,113 +279,3 @@ class ChannelDisturbance:
     def spec(self) -> str:
         """Canonical text form."""
         return f"{self.channel.value}:" + "+".join(s.spec for s in self.terms)
-
-
-# ---------------------------------------------------------------------------- lead
-
-
-class LeadEvent(_Params):
-    """A lead behaviour applied on top of a :class:`LeadProfile` (speed kept ≥ 0)."""
-
-    _prefix: ClassVar[str] = "lead "
-
-    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:
-        """Perturbed speed [m/s] and acceleration [m/s²] at ``t`` [s]."""
-        raise NotImplementedError
-
-
-@dataclass(frozen=True)
-class LeadBrake(LeadEvent):
-    """From ``at`` [s] brake at ``decel`` [m/s²] to a stop and stand ``hold`` [s].
-
-    Then accelerate at ``accel`` [m/s²] until back on the base profile: the speed
-    is min(base, braking envelope), so the lead never goes faster than its profile.
-    """
-
-    at: float
-    decel: float
-    hold: float
-    accel: float = 2.0
-    name: ClassVar[str] = "brake"
-    _rules: ClassVar[dict[str, str]] = {"at": ">= 0", "decel": "> 0", "hold": ">= 0",
-                                        "accel": "> 0"}  # fmt: skip
-
-    @property
-    def sup_norm(self) -> float | None:  # noqa: D102
-        return None  # down to a standstill: the base profile's speed
-
-    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:  # noqa: D102
-        vb, ab = base.speed_accel(t)
-        if t < self.at:
-            return vb, ab
-        v_at = base.speed_accel(self.at)[0]
-        t_stop = self.at + v_at / self.decel
-        t_go = t_stop + self.hold
-        if t < t_stop:
-            env, ea = v_at - self.decel * (t - self.at), -self.decel
-        elif t < t_go:
-            env, ea = 0.0, 0.0
-        else:
-            env, ea = self.accel * (t - t_go), self.accel
-        return (max(vb, 0.0), ab) if vb <= env else (max(env, 0.0), ea)
-
-
-@dataclass(frozen=True)
-class LeadStopGo(LeadEvent):
-    """Stop-and-go wave from ``at`` [s]: speed lowered by amp·(1 − cos(2π(t − at)/period))/2.
-
-    Floored at 0, so amp [m/s] ≥ the base speed means a full stop every ``period`` [s].
-    """
-
-    period: float
-    amp: float
-    at: float = 0.0
-    name: ClassVar[str] = "stopgo"
-    _rules: ClassVar[dict[str, str]] = {"period": "> 0", "amp": ">= 0", "at": ">= 0"}
-
-    def modify(self, base: LeadProfile, t: float) -> tuple[float, float]:  # noqa: D102
-        vb, ab = base.speed_accel(t)
-        if t < self.at:
-            return vb, ab
-        w = 2.0 * math.pi / self.period
-        ph = w * (t - self.at)
-        v = vb - 0.5 * self.amp * (1.0 - math.cos(ph))
-        return (0.0, 0.0) if v <= 0.0 else (v, ab - 0.5 * self.amp * w * math.sin(ph))
-
-
-@dataclass(frozen=True)
-class PerturbedLead(LeadProfile):
-    """A lead profile with one :class:`LeadEvent` on top."""
-
-    base: LeadProfile
-    event: LeadEvent
-
-    @property
-    def spec(self) -> str:  # type: ignore[override]  # noqa: D102
-        return f"{self.base.spec} + lead:{self.event.spec}"
-
-    def speed_accel(self, t: float) -> tuple[float, float]:
-        """Lead speed [m/s] and acceleration [m/s²] at ``t`` [s]."""
-        return self.event.modify(self.base, t)
-
-
-def perturb_lead(
-    profile: LeadProfile, specs: Sequence[str | LeadEvent], seed: int | None = None
-) -> LeadProfile:
-    """Apply lead events (``"lead:brake(...)"`` texts or parsed events) in order.
-
-    ``seed`` is reserved for random lead events; brake and stopgo are deterministic.
-    """
-    from bas_acc.disturbances.parse import parse_disturbance  # parse.py imports this module
-
-    for s in specs:
-        if isinstance(s, LeadEvent):
-            events: tuple[object, ...] = (s,)
-        else:
-            parsed = parse_disturbance(s if ":" in s else f"lead:{s}")
-            if parsed.channel is not Channel.LEAD:
-                raise ConfigError(f"perturb_lead takes lead specs only, got {s!r}")
-            events = parsed.terms
-        for ev in events:
-            profile = PerturbedLead(profile, ev)  # type: ignore[arg-type]
-    return profile
