@@ -82,7 +82,7 @@ class DisturbanceSet:
         self.channels = tuple(parse_disturbance(s, dt=self.dt) for s in self.specs)
         self.lead_specs: tuple[LeadEvent, ...] = tuple(
             ev for c in self.channels if c.channel is Channel.LEAD for ev in c.terms  # type: ignore[misc]
-        )
+        )  # fmt: skip
         count: dict[Channel, int] = {}
         self._keys: list[list[tuple[int, int] | None]] = []
         self._slots: tuple[list[_Item], ...] = ([], [], [])
@@ -166,9 +166,7 @@ def _sum(fs: list[Callable[[float], float]], t: float) -> float:
     return x
 
 
-def make_disturbance(
-    specs: Sequence[str], *, seed: int, dt: float | None = None
-) -> DisturbanceSet:
+def make_disturbance(specs: Sequence[str], *, seed: int, dt: float | None = None) -> DisturbanceSet:
     """Parse ``specs`` and bind them to ``seed``; ``dt`` [s] is the loop's control period.
 
     ``dt`` is needed by ``actuator_force`` and sets what ``hold=0`` means (one draw
