@@ -16,6 +16,7 @@ from typing import Protocol
 
 from bas_acc.controllers.base import Command, Controller, Observation
 from bas_acc.cosim.world import World, WorldSnapshot
+from bas_acc.interrupt import PENDING, signal_name
 from bas_acc.vehicle import (
     PAPER_VEHICLE,
     FollowerState,
@@ -70,9 +71,11 @@ def simulate(
     """Run ``controller`` in ``world`` for ``duration`` [s] and record every step.
 
     The run also ends on a collision, when the world ends (ego or lead left),
-    on a non-finite follower state, and when the controller's barrier state
-    diverges (``controller.diverged``); each reason is recorded as an ``end``
-    event. ``follower_driven_by_world`` lets the simulator's own model drive the
+    on a non-finite follower state, when the controller's barrier state
+    diverges (``controller.diverged``), and after the step during which SIGINT
+    or SIGTERM arrived under :func:`bas_acc.interrupt.signals_deferred`
+    (``interrupted``, with the signal's name); each reason is recorded as an
+    ``end`` event. ``follower_driven_by_world`` lets the simulator's own model drive the
     follower (SUMO baselines); the controller is then only observed, not applied.
     """
     wall0 = time.perf_counter()
@@ -90,6 +93,7 @@ def simulate(
     zero = (0.0, 0.0, 0.0)
     sample = disturbance.sample if disturbance is not None else None
     record = recorder.record if recorder is not None else None
+    stopping = PENDING  # non-empty once SIGINT/SIGTERM arrived under signals_deferred()
 
     def emit(t: float, kind: str, detail: dict) -> None:
         events.append({"t": t, "kind": kind, "detail": detail})
@@ -158,6 +162,9 @@ def simulate(
             break
         if step >= n_steps:
             break
+        if stopping:  # a signal: end here, after a whole step on every topic
+            reason = "interrupted"
+            break
         nxt = step_follower(fs, u, dt, params)
         if not (math.isfinite(nxt.v) and math.isfinite(nxt.x) and math.isfinite(nxt.F)):
             reason = "non_finite_state"
@@ -182,7 +189,10 @@ def simulate(
     if in_violation:
         t_end = snap.t - t0
         emit(t_end, "violation", {"state": "open", "duration": t_end - violation_start})
-    emit(snap.t - t0, "end", {"reason": reason, "steps": step})
+    end: dict = {"reason": reason, "steps": step}
+    if reason == "interrupted":
+        end["signal"] = signal_name(stopping[0])
+    emit(snap.t - t0, "end", end)
     return RunResult(
         reason=reason,
         steps=step,
