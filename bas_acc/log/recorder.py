@@ -8,11 +8,18 @@ Rust MCAP writer, which measured about 2-3× faster than the pure-Python
 ``mcap`` writer (see ``bench/loop_writer.py``). Chunks are closed and flushed
 at every whole second of simulated time, so a killed run loses at most about
 one second.
+
+The writer writes through :class:`_Sink`, a thin file object of ours: the
+first ``OSError`` (disk full, I/O error) is kept, every later write is
+refused, so a log that failed never gets a footer (readers call it truncated),
+and the recorder raises one :class:`LogError` naming the file and the reason:
+``cannot write log '/dev/full': No space left on device``.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import logging
 import math
 import mimetypes
 import os
@@ -23,7 +30,7 @@ from dataclasses import asdict, is_dataclass
 from enum import Enum
 from pathlib import Path
 from types import TracebackType
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import foxglove
 import orjson
@@ -112,6 +119,68 @@ def _closed(_data: bytes, _log_time: int | None = None, _sink: int | None = None
     raise LogError("Recorder is not recording: call start() first (or it has finished)")
 
 
+class _Sink:
+    """The file the MCAP writer writes to: keeps the first ``OSError`` and refuses all after it.
+
+    So nothing (no summary, no footer) reaches a log once a write failed, and
+    the recorder can say why. ``seek(0, SEEK_CUR)``, the writer's way of asking
+    the position, is answered by ``tell()``, which does not flush the buffer.
+    """
+
+    __slots__ = ("file", "error", "on_error")
+
+    def __init__(self, file: BinaryIO, on_error: Any) -> None:
+        self.file = file
+        self.error: OSError | None = None
+        self.on_error = on_error
+
+    def _fail(self, exc: OSError) -> OSError:
+        if self.error is None:
+            self.error = exc
+            self.on_error(exc)
+        return self.error
+
+    def write(self, data: bytes) -> int:
+        if self.error is not None:
+            raise self.error
+        try:
+            return self.file.write(data)
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        if self.error is not None:
+            raise self.error
+        try:
+            if offset == 0 and whence == 1:
+                return self.file.tell()
+            return self.file.seek(offset, whence)
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+    def flush(self) -> None:
+        if self.error is not None:
+            raise self.error
+        try:
+            self.file.flush()
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+
+class _QuietWriteFailures(logging.Filter):
+    """Drop foxglove's per-message log lines about a failed write: the recorder reports it once."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        text = record.getMessage()
+        return not (
+            text.startswith("error logging message: McapError(")
+            and ("Io(" in text or "AttemptedWriteAfterFailure" in text)
+        )
+
+
+logging.getLogger("foxglove.log_sink_set").addFilter(_QuietWriteFailures())
+
+
 class Recorder:
     """Write one run to an MCAP file that opens in Foxglove.
 
@@ -146,6 +215,10 @@ class Recorder:
         "_next_flush_ns",
         "_last_ns",
         "_state",
+        "_file",
+        "_sink",
+        "_failure",
+        "_reported",
     )
 
     def __init__(
@@ -181,6 +254,10 @@ class Recorder:
         self.attachments = tuple(paths)
         self._writer: MCAPWriter | None = None
         self._state = "new"
+        self._file: BinaryIO | None = None  # the file we opened (a stream passed in: None)
+        self._sink: _Sink | None = None
+        self._failure: str | None = None  # "cannot write log ...": set by the first failed write
+        self._reported = False  # whether that LogError was raised to the caller
         self._bind(None)
 
     # -- lifecycle -------------------------------------------------------------------------
@@ -190,22 +267,38 @@ class Recorder:
         if self._state != "new":
             raise LogError(f"Recorder for {self._name()} was already started")
         self._context = foxglove.Context()
-        try:
-            self._writer = open_writer(self.path, self._context, self.compression)
-        except OSError as exc:
-            raise LogError(f"{self._name()}: cannot open for writing ({exc})") from exc
+        if isinstance(self.path, (str, os.PathLike)):
+            try:
+                self._file = open(self.path, "wb", buffering=2 * CHUNK_SIZE)  # noqa: SIM115
+            except OSError as exc:
+                raise LogError(f"{self._name()}: cannot open for writing ({exc})") from exc
+            stream: BinaryIO = self._file
+        else:
+            stream = self.path
+        self._sink = _Sink(stream, self._write_failed)
+        options = writer_options(self.compression)
         self._state = "recording"
-        self._writer.write_metadata(RUN_METADATA, self._run_metadata())
-        for p in self.attachments:
-            media_type = mimetypes.guess_type(p.name)[0] or "application/octet-stream"
-            self._writer.attach(
-                log_time=0,
-                create_time=p.stat().st_mtime_ns,
-                name=p.name,
-                media_type=media_type,
-                data=p.read_bytes(),
+        try:
+            self._writer = foxglove.open_mcap(
+                self._sink,  # type: ignore[arg-type]
+                context=self._context,
+                writer_options=options,
             )
+            self._writer.write_metadata(RUN_METADATA, self._run_metadata())
+            for p in self.attachments:
+                media_type = mimetypes.guess_type(p.name)[0] or "application/octet-stream"
+                self._writer.attach(
+                    log_time=0,
+                    create_time=p.stat().st_mtime_ns,
+                    name=p.name,
+                    media_type=media_type,
+                    data=p.read_bytes(),
+                )
+        except RuntimeError as exc:
+            self._report(exc)
         self._bind(self._context)
+        if self._failure is not None:  # failed while binding: the channel records went nowhere
+            self._report(None)
         self._scene_period_ns = round(1e9 / self.scene_hz)
         self._next_scene_ns = -1
         self._next_flush_ns = FLUSH_INTERVAL_NS
@@ -213,12 +306,32 @@ class Recorder:
         return self
 
     def finish(self) -> None:
-        """Write the summary and close the file (a stream passed in stays open); idempotent."""
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            self._bind(None)
-            self._state = "finished"
-            writer.close()
+        """Write the summary and close the file (a stream passed in stays open); idempotent.
+
+        Raises :class:`LogError` if a write failed and that was not raised yet
+        (a log whose writes failed is left without footer: readers call it
+        truncated).
+        """
+        writer, self._writer = self._writer, None
+        if writer is None and self._file is None:
+            return
+        self._bind(None)
+        self._state = "finished"
+        error: BaseException | None = None
+        try:
+            if writer is not None:
+                writer.close()
+        except RuntimeError as exc:
+            error = exc
+        finally:
+            file, self._file = self._file, None
+            if file is not None:
+                try:
+                    file.close()
+                except OSError as exc:
+                    self._write_failed(exc)
+        if (error is not None or self._failure is not None) and not self._reported:
+            self._report(error)
 
     def __enter__(self) -> Recorder:
         if self._state == "new":
@@ -231,7 +344,7 @@ class Recorder:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        if exc is not None and self._writer is not None:
+        if exc is not None and self._writer is not None and self._failure is None:
             detail = {"type": type(exc).__name__, "message": str(exc)}
             self.event(self._last_ns / 1e9, "error", detail)
         self.finish()
@@ -353,7 +466,7 @@ class Recorder:
             )
             self._next_scene_ns = (ns // self._scene_period_ns + 1) * self._scene_period_ns
         if ns >= self._next_flush_ns:
-            self._writer.flush()  # type: ignore[union-attr]
+            self._flush()
             self._next_flush_ns = (ns // FLUSH_INTERVAL_NS + 1) * FLUSH_INTERVAL_NS
 
     def event(self, t: float, kind: str, detail: Mapping[str, object] | None = None) -> None:
@@ -366,9 +479,40 @@ class Recorder:
         message = {"t": t, "kind": kind, "detail": dict(detail or {})}
         self._events(_dumps(message, default=_jsonable, option=_OPT | orjson.OPT_NON_STR_KEYS), ns)
         if kind in ("error", "end", "collision") and self._writer is not None:
-            self._writer.flush()
+            self._flush()
 
     # -- internals -------------------------------------------------------------------------
+
+    def _flush(self) -> None:
+        """Close the chunk and hand it to the file."""
+        try:
+            self._writer.flush()  # type: ignore[union-attr]
+        except RuntimeError as exc:
+            self._report(exc)
+
+    def _cannot_write(self, exc: BaseException) -> str:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        return f"cannot write log '{self._name()}': {reason}"
+
+    def _write_failed(self, exc: OSError) -> None:
+        """The sink's first failed write: every later log call raises the same one line."""
+        if self._failure is not None:
+            return
+        self._failure = text = self._cannot_write(exc)
+
+        def broken(_data: bytes, _log_time: int | None = None, _sink: int | None = None) -> None:
+            self._reported = True
+            raise LogError(text)
+
+        self._ego = self._lead = self._gap = self._bas = broken
+        self._control = self._disturbance = self._events = self._scene = broken
+
+    def _report(self, exc: BaseException | None) -> None:
+        """Raise the write failure as one :class:`LogError` (the sink's reason, else ``exc``)."""
+        if self._failure is None:
+            self._failure = self._cannot_write(exc) if exc is not None else "cannot write log"
+        self._reported = True
+        raise LogError(self._failure) from None
 
     def _bind(self, context: foxglove.Context | None) -> None:
         """Create the channels on ``context`` and bind their log functions (None: unbind)."""
