@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc import cli_common, interrupt
 from bas_acc.cli_batch import batch_app
 from bas_acc.cli_common import one_line_errors, print_json
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
@@ -134,8 +135,10 @@ def run(
     given.update({k: v for k, v in cli.items() if v is not None})
     cfg = resolve_run_config(**given)
     progress = LazyProgress(f"{cfg.scenario} · {cfg.controller.value}", unit="s simulated")
+    path = cli_common.run_output(cfg, config)  # checked before anything starts
     try:
-        outcome = run_one(cfg, progress=lambda t: progress.update(t, cfg.duration))
+        with interrupt.signals_deferred() as stop:  # SIGINT/SIGTERM end the run after a whole step
+            outcome = run_one(cfg, out=path, progress=lambda t: progress.update(t, cfg.duration))
     finally:
         progress.close()
     assert outcome.path is not None
@@ -150,6 +153,7 @@ def run(
             summary,
             f"{cfg.world.value} · {cfg.scenario} · {cfg.controller.value} ({rt:.0f}× real time)",
         )
+    cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
 
 
 @app.command()

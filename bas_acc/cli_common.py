@@ -1,4 +1,9 @@
-"""What every ``bas-acc`` command shares: one-line errors with exit 2, and ``--json`` output."""
+"""What every ``bas-acc`` command shares: one-line errors, exit codes, signals, ``--json`` output.
+
+Exit codes: 2 for bad input or an unwritable output (one ``error:`` line on
+stderr, never a traceback), 130 for SIGINT and 143 for SIGTERM (one line, after
+the work was stopped at a safe point and cleaned up; see :mod:`bas_acc.interrupt`).
+"""
 
 from __future__ import annotations
 
@@ -6,31 +11,52 @@ import functools
 import json
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import typer
 
 from bas_acc.errors import BasAccError
+from bas_acc.interrupt import Interrupted, Stop, signal_name, signals_raise
 
-__all__ = ["one_line_errors", "print_json"]
+__all__ = ["one_line_errors", "print_json", "os_error_line", "run_output", "raise_if_stopped"]
 
 
-def one_line_errors(
-    fn: Callable[..., Any], *, interrupted: str = "interrupted"
-) -> Callable[..., Any]:
-    """Turn a :class:`BasAccError` into one line on stderr and exit 2; Ctrl-C into exit 130."""
+def os_error_line(exc: OSError) -> str:
+    """``'/x/results.csv': No space left on device``: the file(s) and the reason."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    names = [f"'{n}'" for n in (exc.filename, exc.filename2) if n is not None]
+    return f"{' -> '.join(names)}: {reason}" if names else reason
+
+
+def one_line_errors(fn: Callable[..., Any], *, note: str = "") -> Callable[..., Any]:
+    """Run a command with one-line errors: exit 2 for bad input, 130/143 for SIGINT/SIGTERM.
+
+    A :class:`BasAccError` is its message's first line; an ``OSError`` (a file
+    that cannot be written, a full disk) names the file and the reason. Inside,
+    SIGINT and SIGTERM raise :class:`~bas_acc.interrupt.Interrupted` (code that
+    must not be cut mid-way runs under :func:`~bas_acc.interrupt.signals_deferred`);
+    the line says which signal, then ``note``: ``error: interrupted by SIGTERM (note)``.
+    """
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
-            return fn(*args, **kwargs)
+            with signals_raise():
+                return fn(*args, **kwargs)
         except BasAccError as exc:
             text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             typer.echo(f"error: {text}", err=True)
             raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            typer.echo(f"error: {interrupted}", err=True)
-            raise typer.Exit(130) from None
+        except OSError as exc:  # the safety net: whatever was not checked before
+            typer.echo(f"error: {os_error_line(exc)}", err=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt as exc:
+            signum = exc.signum if isinstance(exc, Interrupted) else 2
+            detail = exc.detail if isinstance(exc, Interrupted) else ""
+            text = f"interrupted by {signal_name(signum)}" + (f" {detail}" if detail else "")
+            typer.echo(f"error: {text}" + (f" ({note})" if note else ""), err=True)
+            raise typer.Exit(128 + signum) from None
 
     return wrapper
 
@@ -38,3 +64,53 @@ def one_line_errors(
 def print_json(obj: Any) -> None:
     """Print one strict-JSON object on stdout (nothing else goes there)."""
     sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+
+
+def _run_inputs(cfg: Any, config: Path | None) -> list[Path]:
+    """The files a run reads: its TOML, the SUMO config and what it names, a cycle CSV."""
+    from bas_acc.config import WorldKind
+    from bas_acc.errors import ConfigError
+
+    files = [config] if config is not None else []
+    try:
+        if cfg.sumo_config:
+            from bas_acc.cosim.scenarios import sumocfg_inputs
+
+            files += [Path(cfg.sumo_config), *sumocfg_inputs(Path(cfg.sumo_config))]
+        elif cfg.world is not WorldKind.ANALYTIC and cfg.scenario:
+            from bas_acc.cosim.scenarios import load_scenario
+
+            files += list(load_scenario(cfg.scenario).files)
+        if cfg.lead and str(cfg.lead).startswith("cycle("):
+            from bas_acc.lead.scripted import parse_lead_profile
+
+            files.append(Path(parse_lead_profile(cfg.lead).path))  # type: ignore[attr-defined]
+    except ConfigError:  # a bad input is the run's to report, with its own message
+        pass
+    return files
+
+
+def run_output(cfg: Any, config: Path | None = None) -> Path | None:
+    """The log path of ``bas-acc run``, checked before anything starts (None: not recorded).
+
+    ``cfg.out``, else ``logs/<time>-<scenario>-<controller>.mcap``; refused with
+    one line if it cannot be written or is one of the run's input files.
+    """
+    from bas_acc.cosim.run import default_log_path
+    from bas_acc.outputs import output_file
+
+    if not getattr(cfg, "record", True):
+        return None
+    path = Path(cfg.out) if cfg.out else default_log_path(cfg)
+    return output_file(path, "out", inputs=_run_inputs(cfg, config))
+
+
+def raise_if_stopped(stop: Stop, outcome: Any) -> None:
+    """After ``bas-acc run`` printed its summary: exit 130/143 if a signal stopped it."""
+    if stop.signum is None:
+        return
+    exc = Interrupted(stop.signum)
+    result = outcome.result
+    where = f"at t={result.t_end:.2f} s" if result.reason == "interrupted" else "after the run"
+    exc.detail = f"{where}; the log is complete: {outcome.path}" if outcome.path else where
+    raise exc

@@ -226,9 +226,11 @@ def run(
             progress=progress,
         )
     finally:
-        if recorder is not None:
-            recorder.finish()
-        world.close()
+        try:
+            if recorder is not None:
+                recorder.finish()  # raises if the log could not be written
+        finally:
+            world.close()  # SUMO/highway temporary folders go, whatever happened
     return RunOutcome(config=cfg, result=result, path=path)
 
 
