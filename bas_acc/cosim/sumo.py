@@ -54,9 +54,10 @@ from bas_acc.cosim.scenarios import (
 )
 from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, WorldFatalError, check_positive
+from bas_acc.interrupt import PENDING, Interrupted
 from bas_acc.vehicle import FollowerState
 
-__all__ = ["EgoModel", "SumoWorld", "sumo_binary"]
+__all__ = ["EgoModel", "SumoWorld", "sumo_binary", "sumocfg_end"]
 
 _INF = math.inf
 _MSG_RE = re.compile(r"^(Warning|Error): (.*)$")
@@ -88,6 +89,8 @@ def sumo_binary(name: str = "sumo") -> Path:
 
 
 _PRECHECKED: set[tuple[str, tuple[float, ...]]] = set()
+_PRECHECK_POLL_S = 0.05  # [s] how often the precheck looks for a signal
+_PRECHECK_TIMEOUT_S = 120.0  # [s]
 
 
 def _precheck(sumocfg: Path) -> None:
@@ -101,18 +104,54 @@ def _precheck(sumocfg: Path) -> None:
     cmd = [str(binary), "-c", str(sumocfg), "--end", str(sumocfg_begin(sumocfg))]
     cmd += ["--no-step-log", "true", "--duration-log.disable", "true", "--no-warnings", "true"]
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+    except OSError as exc:
         raise ConfigError(f"cannot check {sumocfg.name} with {binary}: {exc}") from None
-    if out.returncode != 0:
-        text = out.stderr + out.stdout
+    waited = 0.0
+    try:
+        while True:  # in steps, so that SIGINT/SIGTERM (signals_deferred) stop it at once
+            try:
+                stdout, stderr = proc.communicate(timeout=_PRECHECK_POLL_S)
+                break
+            except subprocess.TimeoutExpired:
+                waited += _PRECHECK_POLL_S
+                if PENDING:
+                    why = f"while SUMO checked {sumocfg.name}"
+                    raise Interrupted(PENDING[0], why) from None
+                if waited >= _PRECHECK_TIMEOUT_S:
+                    raise ConfigError(
+                        f"cannot check {sumocfg.name} with {binary}: it took more than "
+                        f"{_PRECHECK_TIMEOUT_S:.0f} s"
+                    ) from None
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    if proc.returncode != 0:
+        text = stderr + stdout
         why = ""
         if "Error: " in text:
             why = " ".join(text[text.find("Error: ") + 7 :].split())
-        elif out.returncode < 0:
-            why = f"SUMO crashed (signal {-out.returncode}) loading it"
-        raise ConfigError(f"SUMO cannot load {sumocfg.name}: {why or out.returncode}")
+        elif proc.returncode < 0:
+            why = f"SUMO crashed (signal {-proc.returncode}) loading it"
+        raise ConfigError(f"SUMO cannot load {sumocfg.name}: {why or proc.returncode}")
     _PRECHECKED.add(key)
+
+
+def sumocfg_end(sumocfg: Path) -> float | None:
+    """The ``end`` time [s] of a ``.sumocfg``, or None if it sets none (or a negative one)."""
+    try:
+        root = ET.parse(sumocfg).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    node = next(root.iter("end"), None)
+    try:
+        end = float(node.get("value", "-1")) if node is not None else -1.0
+    except ValueError:
+        return None
+    return end if end >= 0 and math.isfinite(end) else None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -150,6 +189,11 @@ class SumoWorld:
         Look-ahead for ``vehicle.getLeader`` [m] (SUMO also scans the rest of ego's lane).
     depart_timeout
         How long after its listed depart time ego may wait for insertion [s].
+    max_depart_wait
+        How much simulated time [s] :meth:`reset` may step from the config's begin
+        to ego's listed depart (``None``: no limit but the config's ``end``). A depart
+        past either is a :class:`ConfigError` here, before SUMO starts: ego could not
+        depart in time, or the warm-up alone would be longer than the run.
     precheck
         Load the config once in a ``sumo`` subprocess first (cached per config and
         file times): SUMO 1.28 segfaults on some bad inputs (e.g. an empty ``<net/>``),
@@ -172,6 +216,7 @@ class SumoWorld:
         scenario: Scenario | None = None,
         leader_range: float = 1000.0,
         depart_timeout: float = 60.0,
+        max_depart_wait: float | None = None,
         precheck: bool = True,
     ) -> None:
         path = Path(config_path)
@@ -221,6 +266,8 @@ class SumoWorld:
             )
         listed = routes.vehicles[self.ego_id]
         self.ego_depart = listed if listed is not None else self.begin
+        self.end = sumocfg_end(self.config_path)
+        self._check_depart(max_depart_wait)
         if ego_type is None and self.ego_model is EgoModel.SUMO:
             ego_type = "ego_acc"
         if ego_type is not None and ego_type not in routes.vtypes:
@@ -247,6 +294,23 @@ class SumoWorld:
         self.messages: list[WorldEvent] = []  # every SUMO warning/error read so far
         self.warning_count = 0
         self._seen_collisions: set[tuple[str, str]] = set()
+
+    def _check_depart(self, max_depart_wait: float | None) -> None:
+        """Refuse an ego that departs after the config's end, or later than the run allows."""
+        name, ego, depart = self.config_path.name, self.ego_id, self.ego_depart
+        if self.end is not None and self.end > self.begin and depart >= self.end:
+            raise ConfigError(
+                f"ego {ego!r} departs at t={depart:g} s, not before the end of {name} "
+                f"(end={self.end:g} s): it would never drive; give it a depart in "
+                f"[{self.begin:g}, {self.end:g}) s"
+            )
+        if max_depart_wait is not None and depart - self.begin > max_depart_wait:
+            raise ConfigError(
+                f"ego {ego!r} departs at t={depart:g} s, {depart - self.begin:g} s after the "
+                f"begin of {name} (begin={self.begin:g} s): more than the {max_depart_wait:g} s "
+                "allowed to step before it (the run's duration); give it an earlier depart "
+                "or a later begin"
+            )
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -291,12 +355,14 @@ class SumoWorld:
         log_path.touch()
         try:
             ls.start([*self.sumo_args(seed), "--error-log", str(log_path)])
-        except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
+        except BaseException as exc:  # libsumo raises TraCIException / FatalTraCIError
             with contextlib.suppress(Exception):
                 ls.close()
             text = log_path.read_text(errors="replace")
             shutil.rmtree(self._logdir, ignore_errors=True)
             self._logdir = None
+            if not isinstance(exc, Exception):  # Ctrl-C: cleaned up, on its way
+                raise
             first_error = text[text.find("Error: ") :] if "Error: " in text else ""
             why = " ".join(first_error.split("Error: ", 2)[1].split()) if first_error else ""
             if not why:
@@ -324,6 +390,9 @@ class SumoWorld:
         v, sim = ls.vehicle, ls.simulation
         ego, lead = self.ego_id, self.lead_id
         deadline = self.ego_depart + self.depart_timeout
+        if self.end is not None and self.end > self.begin:
+            deadline = min(deadline, self.end)
+        stopping = PENDING  # SIGINT/SIGTERM under signals_deferred(): stop stepping
         self._lead_in_net = False
         self._lead_v_set: float | None = None
         self._scripting = bool(self._profile)  # False once a constant profile has been set
@@ -341,14 +410,24 @@ class SumoWorld:
                     self._command_lead(sim.getTime() + self.dt)
             if ego in departed:
                 break
+            if stopping:
+                break
             if sim.getTime() > deadline + 1e-9:
                 t = sim.getTime()
                 self.close()
+                limit = (
+                    f"the end of {self.config_path.name}"
+                    if deadline == self.end
+                    else f"listed depart {self.ego_depart:.2f} s + depart_timeout "
+                    f"{self.depart_timeout:.0f} s"
+                )
                 raise WorldError(
-                    f"ego {ego!r} did not depart by t={t:.2f} s (listed depart "
-                    f"{self.ego_depart:.2f} s + depart_timeout {self.depart_timeout:.0f} s); "
+                    f"ego {ego!r} did not depart by t={t:.2f} s ({limit}); "
                     "its insertion is blocked or its route is invalid"
                 )
+        if stopping:  # a signal while SUMO started: no run, nothing left behind
+            self.close()
+            raise Interrupted(stopping[0], "while SUMO was starting (no log written)")
         if self.ego_model is EgoModel.SUMO:
             v.setType(ego, self.ego_type)
         elif self.ego_type is not None:
