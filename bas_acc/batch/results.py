@@ -2,18 +2,27 @@
 
 Layout of a batch folder::
 
-    DIR/spec.toml            the spec as given
+    DIR/batch.json           the marker, written first: this folder is a bas_acc batch
+                             (its name and the spec files it ran, oldest first)
+    DIR/spec.toml            the spec as first given (never rewritten)
+    DIR/spec.2.toml, ...     a spec that extended it on --resume (only added runs)
     DIR/runs/<id>.mcap       each run's log (renamed into place when complete)
     DIR/results/<id>.json    each finished run's row (written to a temporary name, then
                              os.replace: a killed batch leaves whole rows or none)
     DIR/results.parquet      the table, one row per run in spec order (rebuilt from the
     DIR/results.csv          JSON files at the end of every batch and every resume)
+
+A batch writes only into a new or empty folder, or into one with its marker:
+a folder with other files (a user's own ``results.csv``) is refused before
+anything is written, so no file of the user's is ever replaced.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -21,16 +30,23 @@ from bas_acc.batch.execute import METRIC_COLUMNS
 from bas_acc.batch.spec import BatchSpec
 from bas_acc.errors import ConfigError
 
-__all__ = ["ResultStore", "write_table", "STATUSES"]
+__all__ = ["ResultStore", "write_table", "STATUSES", "MARKER"]
 
 STATUSES = ("ok", "failed", "timeout")
 _FIXED = ("world", "scenario", "controller")  # always columns, varied or not
+MARKER = "batch.json"  # written first into a batch folder
+_MARKER_KEY = "bas_acc_batch"  # with the format version as value
+_LOCK = ".lock"
+_SPEC_RE = re.compile(r"^spec(\.[0-9]+)?\.toml$")
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 class ResultStore:
@@ -103,6 +119,56 @@ class ResultStore:
         """Whether the folder already holds rows of a batch."""
         return self.results.is_dir() and any(self.results.glob("*.json"))
 
+    # -- whose folder ----------------------------------------------------------------------
+
+    def marker(self) -> dict[str, Any] | None:
+        """The folder's ``batch.json`` if it is a bas_acc batch marker, else None."""
+        try:
+            data = json.loads((self.out / MARKER).read_text())
+        except (OSError, ValueError):
+            return None
+        if not isinstance(data, dict) or data.get(_MARKER_KEY) != 1:
+            return None
+        specs = data.get("specs")
+        if not isinstance(specs, list) or not all(
+            isinstance(n, str) and _SPEC_RE.match(n) for n in specs
+        ):
+            return None
+        return data
+
+    def foreign(self) -> list[str]:
+        """What an unmarked folder holds besides our lock file (it must hold nothing)."""
+        if not self.out.is_dir() or self.marker() is not None:
+            return []
+        return sorted(p.name for p in self.out.iterdir() if p.name != _LOCK)
+
+    def claim(self, name: str) -> dict[str, Any]:
+        """Write the marker into this (empty) folder: from now on it is a batch folder."""
+        import bas_acc
+
+        data = {
+            _MARKER_KEY: 1,
+            "name": name,
+            "specs": [],
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "bas_acc_version": bas_acc.__version__,
+        }
+        self.out.mkdir(parents=True, exist_ok=True)
+        _atomic_write(self.out / MARKER, json.dumps(data, indent=2).encode())
+        return data
+
+    def add_spec(self, marker: dict[str, Any], text: str) -> str:
+        """Store ``text`` as ``spec.toml``, then ``spec.2.toml``, ...; never over a file."""
+        n = len(marker["specs"]) + 1
+        name = "spec.toml" if n == 1 else f"spec.{n}.toml"
+        while (self.out / name).exists():  # a file the marker does not list yet: keep it
+            n += 1
+            name = f"spec.{n}.toml"
+        _atomic_write(self.out / name, text.encode())
+        marker = {**marker, "specs": [*marker["specs"], name]}
+        _atomic_write(self.out / MARKER, json.dumps(marker, indent=2).encode())
+        return name
+
 
 def _column_values(values: list[Any]) -> Any:
     import pyarrow as pa
@@ -153,6 +219,9 @@ def write_table(spec: BatchSpec, store: ResultStore) -> tuple[Path, Path, int]:
     csv = store.out / "results.csv"
     for path, write in ((parquet, pq.write_table), (csv, pacsv.write_csv)):
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        write(table, tmp)
-        os.replace(tmp, path)
+        try:
+            write(table, tmp)
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)  # a full disk leaves no half table behind
     return parquet, csv, len(planned)

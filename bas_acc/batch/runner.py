@@ -1,8 +1,17 @@
-"""Run a batch: plan, skip what already has a result, execute, store each row, build the table."""
+"""Run a batch: plan, skip what already has a result, execute, store each row, build the table.
+
+Whose folder: a new or empty ``-o`` becomes a batch folder (``batch.json`` is
+written first); a folder with files of someone else's is refused before
+anything is written; a batch folder needs ``--resume``, and ``--resume`` needs
+the spec it holds or one that only adds runs to it (stored beside it as
+``spec.2.toml``, ...; the first ``spec.toml`` is never rewritten and no row is
+ever dropped).
+"""
 
 from __future__ import annotations
 
 import time
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,9 +19,11 @@ from typing import Any
 
 from bas_acc.batch.execute import RunTask
 from bas_acc.batch.pool import default_workers, hard_limit_s, run_local
-from bas_acc.batch.results import ResultStore, write_table
-from bas_acc.batch.spec import BatchSpec
+from bas_acc.batch.results import MARKER, ResultStore, write_table
+from bas_acc.batch.spec import BatchSpec, parse_batch_spec
 from bas_acc.errors import ConfigError
+from bas_acc.interrupt import Interrupted
+from bas_acc.outputs import output_folder
 
 __all__ = ["BatchSummary", "run_batch", "default_out"]
 
@@ -58,29 +69,111 @@ def run_batch(
 ) -> BatchSummary:
     """Run every run of ``spec`` without a result into ``out``; return the counts.
 
-    Without ``resume`` the folder must not hold results yet. With it, runs that
-    have a row are skipped (``retry_failed`` also reruns failed and timed-out
-    ones). Ids are configuration hashes, so a resumed spec may also have grown.
-    On Ctrl-C the rows finished so far are kept and the table is still written.
+    ``out`` must be new, empty, or a batch folder (with its ``batch.json``);
+    anything else is refused before a file is written. Without ``resume`` it
+    must not be a batch folder yet. With it, ``spec`` must have every run of
+    the spec stored there (it may add runs: ids are configuration hashes, and
+    the extension is stored beside the first spec); runs that have a row are
+    skipped (``retry_failed`` also reruns failed and timed-out ones). On Ctrl-C
+    or SIGTERM the rows finished so far are kept, the table is still written,
+    and :class:`~bas_acc.interrupt.Interrupted` is raised.
     """
     t0 = time.perf_counter()
     if workers is not None and scheduler is not None:
         raise ConfigError("give --workers or --scheduler, not both")
     if workers is not None and workers < 1:
         raise ConfigError(f"workers must be >= 1, got workers={workers}")
-    store = ResultStore(out if out is not None else default_out(spec))
-    if store.has_results() and not resume:
-        raise ConfigError(
-            f"{store.out} already holds batch results; pass --resume to continue it "
-            "or choose another -o DIR"
-        )
-    if store.out.exists() and not store.out.is_dir():
-        raise ConfigError(f"-o must be a folder, got '{store.out}' (a file)")
+    folder = Path(out) if out is not None else default_out(spec)
+    store = ResultStore(folder)
+    _refuse_foreign(store)  # before anything is created or written in it
+    output_folder(folder, "-o")
     store.lock()
     try:
+        _refuse_foreign(store)  # again, now that no other batch can be writing it
+        _claim(spec, store, resume)
         return _run_locked(spec, store, workers, scheduler, retry_failed, on_progress, t0)
     finally:
         store.unlock()
+
+
+def _refuse_foreign(store: ResultStore) -> None:
+    foreign = store.foreign()
+    if foreign:
+        more = f", ... ({len(foreign)} in all)" if len(foreign) > 5 else ""
+        shown = ", ".join(foreign[:5]) + more
+        raise ConfigError(
+            f"-o must be a new or empty folder or a batch folder, got -o='{store.out}' "
+            f"(it holds {shown}, and no {MARKER}); refusing to write there"
+        )
+
+
+def _claim(spec: BatchSpec, store: ResultStore, resume: bool) -> None:
+    """Make ``store`` this batch's folder, or check that it is (the --resume rules)."""
+    marker = store.marker()
+    if marker is None:
+        marker = store.claim(spec.name)
+    elif not resume:
+        rows = len(store.read())
+        raise ConfigError(
+            f"-o '{store.out}' already holds a batch ({rows} finished runs); pass --resume "
+            "to continue it, or choose another -o"
+        )
+    if not marker["specs"]:
+        store.add_spec(marker, spec.text)
+        return
+    latest = marker["specs"][-1]
+    try:
+        stored = parse_batch_spec(
+            (store.out / latest).read_text(), source=latest, name=marker.get("name", spec.name)
+        )
+    except OSError as exc:
+        raise ConfigError(f"cannot read the spec of batch '{store.out}': {exc}") from None
+    added = _compare(stored, spec, store.out / latest)
+    if added or stored.timeout_s != spec.timeout_s:
+        store.add_spec(marker, spec.text)
+
+
+def _compare(stored: BatchSpec, given: BatchSpec, where: Path) -> int:
+    """How many runs ``given`` adds to ``stored``; ConfigError if it leaves any out."""
+    have = {r.id for r in given.runs}
+    removed = [r for r in stored.runs if r.id not in have]
+    if not removed:
+        return len(have) - len(stored.runs)
+    old = {r.id for r in stored.runs}
+    added = sum(1 for r in given.runs if r.id not in old)
+    key = _first_difference(stored.text, given.text)
+    raise ConfigError(
+        f"--resume needs the batch's spec or one that only adds runs to it; this spec "
+        f"{('changes ' + key + ', ') if key else ''}leaves out {len(removed)} of the "
+        f"{len(stored.runs)} runs of '{where}' (first: {removed[0].label()}) and adds "
+        f"{added}; the batch and its rows stay as they are: use a new -o for this spec"
+    )
+
+
+def _flat(table: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(table, dict):
+        for k, v in table.items():
+            out.update(_flat(v, f"{prefix}.{k.replace('-', '_')}" if prefix else k))
+    else:
+        out[prefix] = table
+    return out
+
+
+def _first_difference(old_text: str, new_text: str) -> str:
+    """``base.duration (10.0 -> 20.0)``: the first key whose value differs, in file order."""
+    try:
+        old, new = _flat(tomllib.loads(old_text)), _flat(tomllib.loads(new_text))
+    except tomllib.TOMLDecodeError:
+        return ""
+    for key in [*new, *(k for k in old if k not in new)]:
+        if key not in old:
+            return f"{key} (added: {new[key]!r})"
+        if key not in new:
+            return f"{key} (removed: was {old[key]!r})"
+        if old[key] != new[key]:
+            return f"{key} ({old[key]!r} -> {new[key]!r})"
+    return ""
 
 
 def _run_locked(
@@ -93,7 +186,6 @@ def _run_locked(
     t0: float,
 ) -> BatchSummary:
     store.prepare()
-    (store.out / "spec.toml").write_text(spec.text)
     done = store.read()
     keep = ("ok",) if retry_failed else ("ok", "failed", "timeout")
     todo = [r for r in spec.runs if not (r.id in done and done[r.id]["status"] in keep)]
@@ -127,6 +219,9 @@ def _run_locked(
                 workers=workers or default_workers(),
                 hard_limit=hard_limit_s(spec.timeout_s),
             )
+    except Interrupted as exc:
+        exc.detail = exc.detail or f"after {counts['done']} of {total} runs"
+        raise
     finally:
         table, csv, _ = write_table(spec, store)
     rows = store.read()
