@@ -7,7 +7,9 @@ A typer sub-app whose default command is ``run``, so both literal forms work::
 
 (``bas-acc batch run SPEC.toml`` is the same as the first.) Register it with
 ``app.add_typer(batch_app, name="batch")``. Bad input prints one line on stderr
-and exits 2; ``--json`` prints exactly one JSON object on stdout.
+and exits 2; ``--json`` prints exactly one JSON object on stdout. SIGINT or
+SIGTERM stops the workers' runs cleanly, keeps every finished row, writes the
+table and exits 130 or 143 (``--resume`` then runs the rest).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import typer
 from typer.core import TyperGroup
 
 from bas_acc.cli_common import one_line_errors, print_json
-from bas_acc.progress import LazyProgress
+from bas_acc.interrupt import Interrupted, signals_deferred
+from bas_acc.progress import LazyProgress, LazyStatus
 
 __all__ = ["batch_app", "batch_run_cmd", "batch_report_cmd", "main"]
 
@@ -48,10 +51,8 @@ batch_app = typer.Typer(
 
 
 def _one_line(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """One line on stderr and exit 2 for bad input; 130 on Ctrl-C (finished runs are kept)."""
-    return one_line_errors(
-        fn, interrupted="interrupted (finished runs are kept; --resume goes on)"
-    )
+    """One line on stderr and exit 2 for bad input; 130/143 on SIGINT/SIGTERM (rows are kept)."""
+    return one_line_errors(fn, note="finished runs are kept; --resume goes on")
 
 
 @batch_app.command("run")
@@ -86,7 +87,9 @@ def batch_run_cmd(
         raise ConfigError("give --workers or --scheduler, not both")
     if retry_failed and not resume:
         raise ConfigError("--retry-failed needs --resume")
-    plan = load_batch_spec(spec)
+    # every run is resolved and checked first: about 0.3 ms a run (a minute per 200 000)
+    with LazyStatus(f"checking the runs of {spec.name}"):
+        plan = load_batch_spec(spec)
     if dry_run:
         summary = {"spec": str(spec), "name": plan.name, "runs": len(plan.runs),
                    "merged": plan.merged, "axes": list(plan.axes)}  # fmt: skip
@@ -97,23 +100,26 @@ def batch_run_cmd(
         return
     bar = LazyProgress(plan.name, unit="runs", after_s=0.0)
     try:
-        result = run_batch(
-            plan, out, workers=workers, scheduler=scheduler, resume=resume,
-            retry_failed=retry_failed,
-            on_progress=lambda done, failed, total: bar.update(done, total, failed),
-        )  # fmt: skip
+        with signals_deferred() as stop:  # the pool stops its workers cleanly on a signal
+            result = run_batch(
+                plan, out, workers=workers, scheduler=scheduler, resume=resume,
+                retry_failed=retry_failed,
+                on_progress=lambda done, failed, total: bar.update(done, total, failed),
+            )  # fmt: skip
     finally:
         bar.close()
     if as_json:
         print_json(result.to_dict())
-        return
-    typer.echo(
-        f"{result.runs} runs ({result.ran} run now, {result.skipped} already done): "
-        f"{result.ok} ok, {result.failed} failed, {result.timeout} timed out"
-        + (f", {result.missing} missing" if result.missing else "")
-        + f" in {result.wall_s:.1f} s"
-    )
-    typer.echo(str(result.table))
+    else:
+        typer.echo(
+            f"{result.runs} runs ({result.ran} run now, {result.skipped} already done): "
+            f"{result.ok} ok, {result.failed} failed, {result.timeout} timed out"
+            + (f", {result.missing} missing" if result.missing else "")
+            + f" in {result.wall_s:.1f} s"
+        )
+        typer.echo(str(result.table))
+    if stop.signum is not None:  # it came after the last run had finished
+        raise Interrupted(stop.signum, f"after all {result.runs} runs")
 
 
 @batch_app.command("report")

@@ -14,13 +14,17 @@ no shared file system; the client writes logs and rows into the batch folder.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from bas_acc.batch.execute import RunTask, execute_task, failed_row
 from bas_acc.errors import ConfigError
+from bas_acc.interrupt import PENDING, Interrupted
 
 __all__ = ["run_dask"]
+
+_POLL_S = 0.1  # [s] how often the client looks for finished runs and for signals
 
 
 def run_dask(
@@ -51,15 +55,25 @@ def run_dask(
         )
         ids = {f.key: t.id for f, t in zip(futures, shipped, strict=True)}
         try:
-            for future in as_completed(futures):
-                try:
-                    row = future.result()
-                except Exception as exc:  # noqa: BLE001 - KilledWorker, a lost worker, ...
-                    text = str(exc).strip().splitlines()
-                    why = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-                    row = failed_row(ids[future.key], "failed", why)
-                on_row(row)
-                future.release()
+            done = as_completed(futures)
+            while not done.is_empty():
+                if PENDING:  # SIGINT/SIGTERM under signals_deferred(): keep what is done
+                    raise Interrupted(PENDING[0])
+                for future in done.next_batch(block=False) or _wait(done):
+                    try:
+                        row = future.result()
+                    except Exception as exc:  # noqa: BLE001 - KilledWorker, a lost worker, ...
+                        text = str(exc).strip().splitlines()
+                        why = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+                        row = failed_row(ids[future.key], "failed", why)
+                    on_row(row)
+                    future.release()
         except BaseException:
             client.cancel(futures)
             raise
+
+
+def _wait(done: Any) -> list[Any]:
+    """Nothing finished yet: wait a little (so that signals are looked at), then none."""
+    time.sleep(_POLL_S)
+    return []

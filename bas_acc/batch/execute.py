@@ -23,6 +23,7 @@ from typing import Any
 from bas_acc.config import RunConfig
 
 __all__ = [
+    "INTERRUPTED",
     "RunTask",
     "RunTimeout",
     "execute_task",
@@ -52,6 +53,7 @@ METRIC_COLUMNS: dict[str, str] = {
 }
 _SKIP = ("topics", "config", "path", "warnings")
 _ONE_RUN = threading.Lock()
+INTERRUPTED = "interrupted"  # the status of a run a signal stopped: not a result, never stored
 
 
 class RunTimeout(Exception):
@@ -102,8 +104,15 @@ def _first_line(exc: BaseException) -> str:
 
 
 def execute_task(task: RunTask) -> dict[str, Any]:
-    """Run ``task`` in this process and return its row (never raises for a failed run)."""
-    with _ONE_RUN:
+    """Run ``task`` in this process and return its row (never raises for a failed run).
+
+    In the main thread a SIGINT or SIGTERM ends the run after its current step
+    (:func:`bas_acc.interrupt.signals_deferred`): its log is removed and the row's
+    status is ``interrupted`` (not a result: the batch runs it again on --resume).
+    """
+    from bas_acc.interrupt import signals_deferred
+
+    with _ONE_RUN, signals_deferred():
         return _execute(task)
 
 
@@ -130,13 +139,18 @@ def _execute(task: RunTask) -> dict[str, Any]:
     row: dict[str, Any] = {"id": task.id, "status": "ok", "error": None}
     try:
         try:
-            run(task.config, out=tmp, progress=watch)
+            outcome = run(task.config, out=tmp, progress=watch)
+            if outcome.result.reason == INTERRUPTED:
+                tmp.unlink(missing_ok=True)
+                return {"id": task.id, "status": INTERRUPTED, "error": None}
             summary = summarize(read_log(tmp))
             row.update(flatten_summary(summary))
         except RunTimeout as exc:
             row.update(status="timeout", error=str(exc))
         except Exception as exc:  # noqa: BLE001 - a failing run is a row, the batch goes on
             row.update(status="failed", error=_first_line(exc))
+        except KeyboardInterrupt:  # a signal before the run's first step (SUMO starting)
+            return {"id": task.id, "status": INTERRUPTED, "error": None}
         wrote = tmp.exists()
         if wrote:
             os.replace(tmp, final)

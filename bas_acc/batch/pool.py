@@ -11,6 +11,14 @@ exactly that run, and one stuck past its hard limit (a hang inside SUMO, where
 the run's own timeout cannot fire) is killed and replaced; the other runs go
 on. Workers exit when the parent's end of the socket closes, and on Linux also
 receive SIGKILL when the parent dies.
+
+Workers run in their own session, so a Ctrl-C at the terminal or a SIGTERM to
+the process group reaches only the parent, which decides: under
+:func:`bas_acc.interrupt.signals_deferred` it stops handing out runs, sends
+each worker SIGTERM (a worker's run ends after its current step, removes its
+temporary folders and its unfinished log, and the worker exits), keeps every row
+that arrives meanwhile, and raises :class:`~bas_acc.interrupt.Interrupted`.
+A worker interrupted by someone else has its run put back in the queue.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from __future__ import annotations
 import collections
 import multiprocessing.connection as mpc
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -26,13 +35,18 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from bas_acc.batch.execute import RunTask, failed_row
+from bas_acc.batch.execute import INTERRUPTED, RunTask, failed_row
 from bas_acc.errors import WorldFatalError
+from bas_acc.interrupt import PENDING, Interrupted
 
 __all__ = ["run_local", "hard_limit_s", "default_workers"]
 
-_POLL_S = 0.25  # [s] how often the parent looks at hard limits
+_POLL_S = 0.25  # [s] how often the parent looks at hard limits and signals
 _READY = "ready"  # a worker's first message: imports done, hard-limit clocks may start
+STOP_GRACE_S = 5.0  # [s] after SIGTERM, how long a worker may take to end its run
+_REQUEUES = 2  # a run whose worker was interrupted (not by us) goes back this often
+# exit codes of a worker stopped by a signal: 128 + n from its handler, -n by default
+_SIGNAL_CODES = {128 + s for s in (signal.SIGINT, signal.SIGTERM)} | {-signal.SIGTERM}
 
 
 def hard_limit_s(timeout_s: float | None) -> float | None:
@@ -58,6 +72,7 @@ class _Worker:
             stdin=subprocess.DEVNULL,
             stdout=2,  # anything a run prints goes to stderr: stdout is for --json
             env=_worker_env(),
+            start_new_session=True,  # signals to the terminal's group reach only the parent
         )
         child.close()
         self.conn = mpc.Connection(parent.detach())
@@ -90,6 +105,35 @@ class _Worker:
         except OSError:
             pass
 
+    def terminate(self) -> None:
+        """SIGTERM: the worker ends its run after the current step, cleans up and exits."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(signal.SIGTERM)
+            except OSError:  # pragma: no cover - exited meanwhile
+                pass
+
+
+def _stop_all(pool: list[_Worker], on_row: Callable[[dict[str, Any]], None]) -> None:
+    """Terminate every worker; keep the rows that still arrive within :data:`STOP_GRACE_S`."""
+    for w in pool:
+        w.terminate()
+    deadline = time.perf_counter() + STOP_GRACE_S
+    busy = [w for w in pool if w.task is not None]
+    while busy and time.perf_counter() < deadline:
+        for conn in mpc.wait([w.conn for w in busy], timeout=0.05):
+            w = next(w for w in busy if w.conn is conn)
+            try:
+                message = w.conn.recv()
+            except (EOFError, OSError):
+                message = None  # it exited
+            if message == _READY:
+                continue
+            if isinstance(message, dict) and message.get("status") != INTERRUPTED:
+                on_row(message)  # finished before the signal reached it
+            w.task = None
+        busy = [w for w in busy if w.task is not None]
+
 
 def run_local(
     tasks: Iterable[RunTask],
@@ -100,15 +144,31 @@ def run_local(
 ) -> None:
     """Run ``tasks`` on ``workers`` processes; ``on_row`` gets each row as it finishes.
 
-    On return or on an exception (Ctrl-C) every worker is stopped or killed.
+    On return or on an exception every worker is stopped or killed. Under
+    :func:`~bas_acc.interrupt.signals_deferred`, a SIGINT or SIGTERM ends the
+    workers' runs cleanly (rows that finish meanwhile still reach ``on_row``),
+    then :class:`~bas_acc.interrupt.Interrupted` is raised.
     """
     pending = collections.deque(tasks)
     if not pending:
         return
     pool = [_Worker() for _ in range(max(1, min(workers, len(pending))))]
     start_failures = 0
+    requeued: dict[str, int] = {}
+
+    def interrupted(task: RunTask, why: str, elapsed: float) -> None:
+        """A worker was stopped by a signal that was not ours: run ``task`` again."""
+        requeued[task.id] = requeued.get(task.id, 0) + 1
+        if requeued[task.id] > _REQUEUES:
+            on_row(failed_row(task.id, "failed", why, elapsed))
+        else:
+            pending.appendleft(task)
+
     try:
         while True:
+            if PENDING:  # SIGINT/SIGTERM to the parent: stop cleanly, then say so
+                _stop_all(pool, on_row)
+                raise Interrupted(PENDING[0])
             for i, w in enumerate(pool):
                 if w.ready and w.task is None and pending:
                     try:
@@ -137,16 +197,23 @@ def run_local(
                     w.ready = True
                     continue
                 task = w.task
+                elapsed = now - w.started
                 if message is not None and task is not None:
                     w.task = None
+                    if isinstance(message, dict) and message.get("status") == INTERRUPTED:
+                        w.kill()  # it exits after an interrupted run
+                        interrupted(task, "worker process interrupted", elapsed)
+                        pool[i] = _Worker()
+                        continue
                     on_row(message)
                     continue
-                elapsed = now - w.started
                 if w.conn in readable:  # EOF: the worker died
                     code = w.exit_code()
                     w.kill()
                     why = f"signal {-code}" if code is not None and code < 0 else f"code {code}"
-                    if task is None:
+                    if task is not None and code in _SIGNAL_CODES:
+                        interrupted(task, f"worker process interrupted ({why})", elapsed)
+                    elif task is None:
                         start_failures += 1
                         if start_failures >= 3:
                             raise WorldFatalError(
@@ -165,6 +232,8 @@ def run_local(
                 pool[i] = _Worker()
     finally:
         for w in pool:
+            if w.task is not None:  # an exception left it running: let it clean up
+                w.terminate()
             w.stop()
         deadline = time.perf_counter() + 2.0
         for w in pool:

@@ -3,6 +3,11 @@
 Started by :mod:`bas_acc.batch.pool` with one end of a socket pair as ``FD``;
 receives :class:`~bas_acc.batch.execute.RunTask` objects, sends back rows,
 and exits when the socket closes (or, on Linux, when the parent dies).
+
+SIGINT is the parent's to handle (ignored here). SIGTERM while waiting ends
+the worker at once; during a task it ends the run after its current step (the
+run's temporary folders and unfinished log are removed, the row says
+``interrupted``) and the worker exits with 143. Never a traceback on stderr.
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from __future__ import annotations
 import multiprocessing.connection as mpc
 import signal
 import sys
+
+from bas_acc.interrupt import signals_deferred, signals_raise
 
 __all__ = ["worker_main"]
 
@@ -24,11 +31,18 @@ def _die_with_parent() -> None:
         pass
 
 
-def worker_main(fd: int) -> None:
-    """Body of a worker: receive tasks, send back rows, until the socket closes."""
+def worker_main(fd: int) -> int:
+    """Body of a worker: receive tasks, send back rows, until the socket closes; the exit code."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _die_with_parent()
-    conn = mpc.Connection(fd)
+    try:
+        with signals_raise((signal.SIGTERM,)):  # while waiting: SIGTERM ends the worker now
+            return _serve(mpc.Connection(fd))
+    except KeyboardInterrupt as exc:  # Interrupted: nothing was running
+        return 128 + getattr(exc, "signum", signal.SIGTERM)
+
+
+def _serve(conn: mpc.Connection) -> int:
     from bas_acc.batch.execute import execute_task, warm
 
     warm()
@@ -37,15 +51,18 @@ def worker_main(fd: int) -> None:
         try:
             task = conn.recv()
         except (EOFError, OSError):
-            return
+            return 0
         if task is None:
-            return
-        row = execute_task(task)
-        try:
-            conn.send(row)
-        except OSError:
-            return
+            return 0
+        with signals_deferred((signal.SIGTERM,)) as stop:  # the run ends after a whole step
+            row = execute_task(task)
+            try:
+                conn.send(row)
+            except OSError:
+                return 0
+        if stop.signum is not None:
+            return 128 + stop.signum
 
 
 if __name__ == "__main__":
-    worker_main(int(sys.argv[1]))
+    sys.exit(worker_main(int(sys.argv[1])))
