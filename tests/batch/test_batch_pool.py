@@ -8,8 +8,6 @@ import subprocess
 import sys
 import time
 
-from batch_helpers import EXAMPLE
-
 from bas_acc.batch.execute import RunTask
 from bas_acc.batch.pool import run_local
 from bas_acc.cosim.run import resolve_run_config
@@ -57,22 +55,40 @@ def test_a_stuck_worker_is_killed_at_the_hard_limit():
     assert by_id["good0"]["status"] == "ok"
 
 
+# Two 1-s runs finish first; two 300-s runs (seconds of wall time) are still running when
+# the first row appears, so the SIGINT always lands mid-batch.
+LONG_AND_SHORT = """
+[base]
+world = "analytic"
+[axes]
+duration = [1.0, 300.0]
+seed = { range = [0, 2] }
+"""
+
+
 def test_ctrl_c_keeps_finished_rows_writes_the_table_and_exits_130(tmp_path):
+    spec = tmp_path / "grid.toml"
+    spec.write_text(LONG_AND_SHORT)
     out = tmp_path / "b"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bas_acc.cli_batch", str(EXAMPLE), "--workers", "2", "-o", str(out)],
+        [sys.executable, "-m", "bas_acc.cli_batch", str(spec), "--workers", "2", "-o", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     deadline = time.monotonic() + 60
-    while not list((out / "results").glob("*.json")) and time.monotonic() < deadline:
+    while not list((out / "results").glob("*.json")):
+        assert proc.poll() is None, "the batch ended before its first row"
+        assert time.monotonic() < deadline, "no row within 60 s"
         time.sleep(0.01)
+    assert len(list((out / "results").glob("*.json"))) < 4  # runs still pending: mid-batch
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
-    assert err.strip().endswith("error: interrupted (finished runs are kept; --resume goes on)")
+    assert err.startswith("error: interrupted by SIGINT after ") and err.count("\n") == 1
+    assert err.endswith(" of 4 runs (finished runs are kept; --resume goes on)\n")
     import pyarrow.parquet as pq
 
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert 1 <= len(rows) == len(list((out / "results").glob("*.json")))
+    assert 1 <= len(rows) == len(list((out / "results").glob("*.json"))) < 4
+    assert {r["duration"] for r in rows} == {1.0}

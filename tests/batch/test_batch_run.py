@@ -54,7 +54,7 @@ def test_the_same_spec_gives_the_same_table(example_batch, tmp_path):
 
 
 def test_an_existing_batch_folder_needs_resume(example_batch):
-    with pytest.raises(ConfigError, match=re.escape("already holds batch results; pass --resume")):
+    with pytest.raises(ConfigError, match=re.escape("already holds a batch (24 finished runs)")):
         run_batch(load_batch_spec(EXAMPLE), example_batch, workers=1)
 
 
