@@ -85,7 +85,7 @@ def _run_inputs(cfg: Any, config: Path | None) -> list[Path]:
             from bas_acc.lead.scripted import parse_lead_profile
 
             files.append(Path(parse_lead_profile(cfg.lead).path))  # type: ignore[attr-defined]
-    except ConfigError:  # a bad input is the run's to report, with its own message
+    except (ConfigError, OSError, TypeError, ValueError):  # the run reports bad input itself
         pass
     return files
 
