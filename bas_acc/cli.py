@@ -13,6 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
+from bas_acc import cli_common, interrupt
 from bas_acc.cli_batch import batch_app
 from bas_acc.cli_common import one_line_errors, print_json, run_app
 from bas_acc.cli_logs import check_cmd, export_cmd, inspect_cmd, plot_cmd
@@ -170,8 +171,10 @@ def run(
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     progress = LazyProgress(f"{cfg.scenario} · {cfg.controller}", unit="s simulated")
+    path = cli_common.run_output(cfg, config)  # checked before anything starts
     try:
-        outcome = run_one(cfg, progress=lambda t: progress.update(t, cfg.duration))
+        with interrupt.signals_deferred() as stop:  # SIGINT/SIGTERM end the run after a whole step
+            outcome = run_one(cfg, out=path, progress=lambda t: progress.update(t, cfg.duration))
     finally:
         progress.close()
     if outcome.path is not None:
@@ -188,6 +191,7 @@ def run(
             summary,
             f"{cfg.world.value} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
         )
+    cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
 
 
 @app.command()

@@ -83,6 +83,7 @@ def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
             seed=cfg.seed,
             ego_model="sumo" if ego_type else "external",
             ego_type=ego_type,
+            max_depart_wait=cfg.duration,  # an ego departing after the run would end is refused
         )
     from bas_acc.cosim.highway import HighwayWorld
     from bas_acc.cosim.sumo import MODEL_VTYPES
@@ -183,9 +184,11 @@ def run(
             progress=progress,
         )
     finally:
-        if recorder is not None:
-            recorder.finish()
-        world.close()
+        try:
+            if recorder is not None:
+                recorder.finish()  # raises if the log could not be written
+        finally:
+            world.close()  # SUMO/highway temporary folders go, whatever happened
     return RunOutcome(config=cfg, result=result, path=path)
 
 
