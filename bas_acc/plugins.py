@@ -20,7 +20,7 @@ import importlib
 import importlib.metadata
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,10 +36,11 @@ _REFERENCE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 class Option:
     """One run option a plugin takes: its name, type, default, unit and domain.
 
-    ``kind`` is ``float``, ``int``, ``str`` or ``bool``. Numbers must be finite and
-    at least ``minimum`` (above it if ``exclusive``); strings one of ``choices``
-    when given. ``check`` is an extra validator (for example a gains parser) that
-    raises :class:`ConfigError` and may normalize the value.
+    ``kind`` is ``float``, ``int``, ``str``, ``bool`` or ``dict`` (a table of options,
+    such as the highway world's ``[highway]``). Numbers must be finite and at least
+    ``minimum`` (above it if ``exclusive``); strings one of ``choices`` when given.
+    ``check`` is an extra validator (for example a gains parser) that raises
+    :class:`ConfigError` and may normalize the value.
     """
 
     name: str
@@ -55,8 +56,10 @@ class Option:
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):
             raise ValueError(f"option names are snake_case identifiers, got {self.name!r}")
-        if self.kind not in (float, int, str, bool):
-            raise ValueError(f"option kind must be float, int, str or bool, got {self.kind!r}")
+        if self.kind not in (float, int, str, bool, dict):
+            raise ValueError(
+                f"option kind must be float, int, str, bool or dict, got {self.kind!r}"
+            )
 
     def parse(self, value: Any) -> Any:
         """``value`` checked against the type and domain; raises a one-line ConfigError."""
@@ -78,6 +81,10 @@ class Option:
                     f"{name} must be {op} {low:g}{self.unit_text}, got {name}={value!r}"
                 )
             value = self.kind(value)
+        elif self.kind is dict:
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{name} must be a table of options, got {name}={value!r}")
+            value = dict(value)
         elif self.kind is str:
             if self.check is None or not isinstance(value, (list, tuple)):
                 if not isinstance(value, str) or not value.strip():
@@ -99,7 +106,8 @@ class Option:
 
     def describe(self) -> str:
         """One line for help texts: ``gamma (float, default 1) barrier-state gain``."""
-        what = "/".join(self.choices) if self.choices else self.kind.__name__
+        kind = "table" if self.kind is dict else self.kind.__name__
+        what = "/".join(self.choices) if self.choices else kind
         default = "" if self.default is None else f", default {self.default}"
         unit = f" [{self.unit}]" if self.unit else ""
         return f"{self.name} ({what}{default}){unit} {self.help}".strip()
