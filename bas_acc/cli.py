@@ -107,7 +107,12 @@ def _unlogged_summary(outcome: Any) -> dict[str, Any]:
 @one_line_errors
 @with_controller_options
 def run(
-    world: Annotated[str | None, typer.Option(help="analytic | sumo | highway")] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            help="a registered world (analytic, sumo, highway, a plugin's) or module:Class"
+        ),
+    ] = None,
     scenario: Annotated[
         str | None, typer.Option(help="scenario name (see `bas-acc scenarios`)")
     ] = None,
@@ -189,7 +194,7 @@ def run(
         rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
         _summary_table(
             summary,
-            f"{cfg.world.value} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
+            f"{cfg.world} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
         )
     cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
 

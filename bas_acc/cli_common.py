@@ -97,7 +97,6 @@ def run_app(app: typer.Typer) -> None:
 
 def _run_inputs(cfg: Any, config: Path | None) -> list[Path]:
     """The files a run reads: its TOML, the SUMO config and what it names, a cycle CSV."""
-    from bas_acc.config import WorldKind
     from bas_acc.errors import ConfigError
 
     files = [config] if config is not None else []
@@ -106,7 +105,7 @@ def _run_inputs(cfg: Any, config: Path | None) -> list[Path]:
             from bas_acc.cosim.scenarios import sumocfg_inputs
 
             files += [Path(cfg.sumo_config), *sumocfg_inputs(Path(cfg.sumo_config))]
-        elif cfg.world is not WorldKind.ANALYTIC and cfg.scenario:
+        elif cfg.world != "analytic" and cfg.scenario:
             from bas_acc.cosim.scenarios import load_scenario
 
             files += list(load_scenario(cfg.scenario).files)

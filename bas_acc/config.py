@@ -1,13 +1,19 @@
 """The configuration of one run: typed, checked in one place, written whole into the log.
 
 A :class:`RunConfig` is the single description of a run. Every field is checked
-in ``__post_init__`` for its type and domain (finite numbers, ranges, enums), the
-lead profile and the disturbance specs are parsed there, and an option that does
-not apply to the run's world or controller is refused, so the logged ``config``
-is exactly what ran. :func:`resolve_run_config` is how ``run``, every run of
-``batch`` and ``robustness`` get one: scenario defaults first, then what was
+in ``__post_init__`` for its type and domain (finite numbers, ranges), the
+disturbance specs are parsed there, the world's options go to the world class
+(:meth:`~bas_acc.cosim.world.BaseWorld.resolve_options`) and the controller's
+to the options it declares, and an option that does not apply to the run's
+world or controller is refused, so the logged ``config`` is exactly what ran.
+:func:`resolve_run_config` is how ``run``, every run of ``batch`` and
+``robustness`` get one: the world's defaults first (a scenario's), then what was
 given, with contradictions between given options refused before anything starts
 (options a controller does not take are dropped with a :class:`ConfigWarning`).
+
+Worlds and controllers are plugins (:data:`bas_acc.cosim.world.WORLDS`,
+:data:`bas_acc.controllers.CONTROLLERS`): this module names neither a world nor a
+controller; it reads their registries.
 """
 
 from __future__ import annotations
@@ -15,23 +21,23 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import tomllib
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from enum import Enum, StrEnum
 from pathlib import Path
 from typing import Any
 
-from bas_acc.errors import ConfigError, ConfigWarning, UnsafeInitialStateError
+from bas_acc.errors import ConfigError, ConfigWarning
 
 __all__ = [
-    "WorldKind",
     "RunConfig",
     "make_run_config",
     "resolve_run_config",
     "load_run_toml",
-    "parse_initial",
+    "normalize_keys",
+    "FIELDS",
     "MAX_SPEED",
     "MAX_STEPS",
     "MAX_SEED",
@@ -40,33 +46,9 @@ __all__ = [
 
 MAX_SPEED = 100.0  # [m/s] 360 km/h: any speed above is a typo, not a road vehicle
 MAX_TAU_D = 60.0  # [s] a time headway longer than a minute is a unit error
-MAX_GAP = 1.0e6  # [m]
 MAX_STEPS = 100_000_000  # duration/dt: about half an hour of loop and 2.5 GB of log at 100 Hz
 MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
 MAX_WORKERS = 256  # worker processes on one machine: past this a typo, not a machine
-
-
-class WorldKind(StrEnum):
-    """Where the lead comes from."""
-
-    ANALYTIC = "analytic"
-    SUMO = "sumo"
-    HIGHWAY = "highway"
-
-
-_DEFAULT_INITIAL = (10.0, 18.0, 150.0)
-
-
-def _enum(cls: type[Enum], name: str, value: object) -> Any:
-    if isinstance(value, cls):
-        return value
-    allowed = ", ".join(m.value for m in cls)  # type: ignore[attr-defined]
-    if not isinstance(value, str):
-        raise ConfigError(f"{name} must be one of {allowed}, got {name}={value!r}")
-    try:
-        return cls(value.strip().lower())
-    except ValueError:
-        raise ConfigError(f"{name} must be one of {allowed}, got {name}={value!r}") from None
 
 
 def _number(
@@ -94,51 +76,6 @@ def _text(name: str, value: object, *, optional: bool = True) -> str | None:
     return value.strip()
 
 
-def parse_initial(text: str) -> tuple[float, float, float]:
-    """Parse ``V_LEAD,V_EGO,GAP`` (checked by :class:`RunConfig`)."""
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 3:
-        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial='{text}'")
-    return values  # type: ignore[return-value]
-
-
-def _initial(value: object) -> tuple[float, float, float]:
-    init = parse_initial(value) if isinstance(value, str) else value
-    if not isinstance(init, (tuple, list)) or len(init) != 3:
-        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
-    if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in init):
-        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
-    v_l, v_f, gap = (float(x) for x in init)
-    for label, v in (("V_LEAD", v_l), ("V_EGO", v_f)):
-        if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED):
-            raise ConfigError(
-                f"initial {label} must be a speed in [0, {MAX_SPEED:g}] m/s, got initial={value!r}"
-            )
-    if not (math.isfinite(gap) and 0.0 < gap <= MAX_GAP):
-        raise ConfigError(
-            f"initial GAP must be a distance in (0, {MAX_GAP:g}] m, got initial={value!r}"
-        )
-    return (v_l, v_f, gap)
-
-
-@functools.lru_cache(maxsize=256)
-def _lead_profile(spec: str, default_v: float, dt: float) -> Any:
-    """The parsed lead profile (cached: a batch checks the same spec for many runs)."""
-    from bas_acc.lead.scripted import Sinusoid, parse_lead_profile
-
-    profile = parse_lead_profile(spec, default_v=default_v)
-    if isinstance(profile, Sinusoid) and profile.period < 2 * dt:
-        raise ConfigError(
-            f"lead sinusoid period must be at least 2*dt={2 * dt:g} s (the control period "
-            f"cannot follow a faster lead), got period={profile.period:g} in lead='{spec}'"
-        )
-    return profile
-
-
 @functools.lru_cache(maxsize=256)
 def _disturbance_channels(specs: tuple[str, ...], dt: float) -> tuple[Any, ...]:
     """The parsed disturbance specs (seed-free, so one check serves every seed)."""
@@ -151,26 +88,24 @@ def _disturbance_channels(specs: tuple[str, ...], dt: float) -> tuple[Any, ...]:
 class RunConfig:
     """Everything that determines a run. Units SI; times in seconds.
 
-    ``None`` means "does not apply" (or, where it applies, "the default",
-    filled in here): ``initial`` ``(v_lead, v_ego, gap)`` [m/s, m/s, m] and
-    ``lead`` apply to the analytic world, ``scenario`` to the analytic and SUMO
-    worlds, ``sumo_config`` and ``ego`` to the SUMO world, ``highway`` to the
-    highway world. ``controller`` is a name in
+    ``world`` is a name in :data:`bas_acc.cosim.world.WORLDS` (or
+    ``package.module:Class``); ``world_options`` are the options that world
+    declares (analytic: ``scenario``, ``initial``, ``lead``; sumo: ``scenario``,
+    ``sumo_config``, ``ego``; highway: the ``highway`` table), resolved by the
+    world class. ``controller`` is a name in
     :data:`bas_acc.controllers.CONTROLLERS` (or ``package.module:Class``);
     ``controller_options`` are the options that controller declares (PIDB:
-    ``gains``, ``gamma``, ``barrier_mode``), defaults filled in; in files and in
-    :meth:`to_dict` they are top-level keys. An option set where it does not
-    apply raises :class:`ConfigError`.
+    ``gains``, ``gamma``, ``barrier_mode``), defaults filled in. In files, on the
+    command line and in :meth:`to_dict` both are top-level keys, and the built-in
+    worlds' options read as attributes (``cfg.initial``: ``None`` where the run's
+    world has no such option). An option set where it does not apply raises
+    :class:`ConfigError`.
     """
 
-    world: WorldKind = WorldKind.SUMO
-    scenario: str | None = None
-    sumo_config: str | None = None
-    ego: str | None = None
+    world: str = "sumo"
+    world_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     controller: str = "pidb"
     controller_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    initial: tuple[float, float, float] | None = None
-    lead: str | None = None
     v_desired: float = 22.0
     tau_d: float = 1.8
     disturbances: tuple[str, ...] = ()
@@ -179,11 +114,10 @@ class RunConfig:
     seed: int = 0
     out: str | None = None
     record: bool = True
-    highway: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        world = _enum(WorldKind, "world", self.world)
+        world = _world_name(self.world)
         set_(self, "world", world)
         controller = _controller_name(self.controller)
         set_(self, "controller", controller)
@@ -214,85 +148,86 @@ class RunConfig:
         self._check_controller(set_, world, controller)
         self._check_disturbances(set_, world, controller)
 
-    def _check_world(self, set_: Any, world: WorldKind) -> None:
-        scenario = _text("scenario", self.scenario)
-        sumo_config = _text("sumo_config", self.sumo_config)
-        ego = _text("ego", self.ego)
-        if world is WorldKind.HIGHWAY:
-            _refuse("scenario", scenario, "worlds analytic and sumo (the highway world "
-                    "takes its traffic from the [highway] options)", world)  # fmt: skip
-        elif sumo_config is None and scenario is None:
-            scenario = "paper"
-        if sumo_config is not None:
-            _refuse("sumo_config", sumo_config if world is not WorldKind.SUMO else None,
-                    "world sumo", world)  # fmt: skip
-            if scenario is not None:
+    def _check_world(self, set_: Any, world: str) -> None:
+        """The world's options: only the ones it declares, resolved by the world class."""
+        from bas_acc.cosim.world import declared_world_options, world_class
+
+        cls = world_class(world)
+        given = self.world_options
+        if not isinstance(given, Mapping):
+            raise ConfigError(f"world_options must be a table, got world_options={given!r}")
+        declared = [o.name for o in cls.options]
+        clash = sorted(set(declared) & _DATA_SET)
+        if clash:
+            raise ConfigError(f"world {world} declares option {clash[0]!r}, a run field's name")
+        takes = f"; world {world} takes {', '.join(declared) or 'no options'}"
+        options: dict[str, Any] = {}
+        for key, value in given.items():
+            if value is None:
+                continue
+            if key not in declared:
+                option, owners = declared_world_options().get(key, (None, ()))
+                if option is not None and option.kind is dict and value == {}:
+                    continue  # an empty table of another world's options sets nothing
+                where = _world_list(owners, "and") if owners else "no registered world"
                 raise ConfigError(
-                    f"give scenario or sumo_config, not both, got scenario={scenario!r} and "
-                    f"sumo_config={sumo_config!r}"
+                    f"{key} applies only to {where}, got {key}={value!r} with world='{world}'"
+                    + takes
                 )
-            p = Path(sumo_config)
-            if p.suffix != ".sumocfg" or not p.is_file():
-                raise ConfigError(
-                    f"sumo_config must be an existing .sumocfg file, got sumo_config='{p}'"
-                )
-        if world is WorldKind.SUMO:
-            ego = ego or "ego"
-        else:
-            _refuse("ego", ego, "world sumo (the follower's id in the routes)", world)
-        set_(self, "scenario", scenario)
-        set_(self, "sumo_config", sumo_config)
-        set_(self, "ego", ego)
+            options[key] = os.fspath(value) if isinstance(value, os.PathLike) else value
+        resolved = cls.resolve_options(options, self)
+        extra = sorted(set(resolved) - set(declared))
+        if extra:
+            raise ConfigError(f"world {world} resolved option {extra[0]!r}, not one it declares")
+        set_(self, "world_options", {k: v for k, v in resolved.items() if v is not None})
 
-        if world is WorldKind.ANALYTIC:
-            initial = _initial(_DEFAULT_INITIAL if self.initial is None else self.initial)
-            lead = _text("lead", self.lead)
-            if lead is not None:
-                profile = _lead_profile(lead, initial[0], self.dt)
-                set_(self, "lead", profile.spec)
-                v0 = profile.v0()
-                if v0 != initial[0]:
-                    if self.initial is not None:
-                        raise ConfigError(
-                            f"initial V_LEAD={initial[0]:g} m/s contradicts lead {profile.spec}, "
-                            f"which starts at {v0:g} m/s; give one of them"
-                        )
-                    initial = (v0, initial[1], initial[2])
-            set_(self, "initial", initial)
-            h0 = initial[2] - self.tau_d * initial[1]
-            if h0 <= 0:
-                raise UnsafeInitialStateError(
-                    f"initial state must be safe (h = D - tau_d*v_f > 0), got h={h0:.3f} m "
-                    f"with D={initial[2]:g} m, v_f={initial[1]:g} m/s, tau_d={self.tau_d:g} s"
-                )
-        else:
-            _refuse("initial", self.initial, "world analytic (SUMO and highway-env take the "
-                    "initial state from their traffic)", world)  # fmt: skip
-            _refuse("lead", self.lead, "world analytic (SUMO and highway-env drive the lead "
-                    "by their traffic)", world)  # fmt: skip
+    def world_option(self, name: str) -> Any:
+        """The world option ``name`` (None where the world has no such option or it is unset)."""
+        return self.world_options.get(name)
 
-        if world is WorldKind.HIGHWAY:
-            options = {} if self.highway is None else self.highway
-            if not isinstance(options, Mapping):
-                raise ConfigError(f"highway must be a table of options, got highway={options!r}")
-            from bas_acc.cosim.highway import HighwayConfig  # imports highway-env (checks options)
+    @property
+    def scenario(self) -> str | None:
+        """The bundled scenario (worlds analytic and sumo)."""
+        return self.world_options.get("scenario")
 
-            HighwayConfig.from_mapping(options).check_env_options()
-            set_(self, "highway", dict(options))
-        else:
-            empty = isinstance(self.highway, Mapping) and not self.highway
-            _refuse("highway", None if empty else self.highway, "world highway", world)
-            set_(self, "highway", None)
+    @property
+    def sumo_config(self) -> str | None:
+        """The ``.sumocfg`` run instead of a scenario (world sumo)."""
+        return self.world_options.get("sumo_config")
 
-    def _check_controller(self, set_: Any, world: WorldKind, controller: str) -> None:
+    @property
+    def ego(self) -> str | None:
+        """The follower's id in the routes (world sumo)."""
+        return self.world_options.get("ego")
+
+    @property
+    def initial(self) -> tuple[float, float, float] | None:
+        """``(v_lead, v_ego, gap)`` [m/s, m/s, m] (world analytic)."""
+        return self.world_options.get("initial")
+
+    @property
+    def lead(self) -> str | None:
+        """The lead profile (world analytic)."""
+        return self.world_options.get("lead")
+
+    @property
+    def highway(self) -> Mapping[str, Any] | None:
+        """The ``[highway]`` table (world highway)."""
+        return self.world_options.get("highway")
+
+    def _check_controller(self, set_: Any, world: str, controller: str) -> None:
         from bas_acc.controllers import CONTROLLERS
+        from bas_acc.cosim.world import declared_world_options, world_class
         from bas_acc.plugins import check_options
 
         cls = CONTROLLERS.load(controller)
-        if getattr(cls, "simulator_model", "") and world is WorldKind.ANALYTIC:
+        model = getattr(cls, "simulator_model", "") or ""
+        if model and model not in world_class(world).simulator_models:
+            hosts = _worlds_where(lambda w: model in w.simulator_models)
             raise ConfigError(
-                f"controller {controller} is SUMO's own model and needs world sumo or highway, "
-                "got world='analytic'"
+                f"controller {controller} is SUMO's own model and needs "
+                f"{_world_list(hosts, 'or') if hosts else 'a world that hosts it'}, "
+                f"got world='{world}'"
             )
         given = self.controller_options
         if not isinstance(given, Mapping):
@@ -300,7 +235,7 @@ class RunConfig:
                 f"controller_options must be a table, got controller_options={given!r}"
             )
         declared = CONTROLLERS.options(controller)
-        clash = sorted({o.name for o in declared} & set(FIELDS))
+        clash = sorted({o.name for o in declared} & (_DATA_SET | set(declared_world_options())))
         if clash:
             raise ConfigError(
                 f"controller {controller} declares option {clash[0]!r}, a run field's name"
@@ -327,7 +262,7 @@ class RunConfig:
 
         return str(getattr(CONTROLLERS.load(self.controller), "simulator_model", "") or "")
 
-    def _check_disturbances(self, set_: Any, world: WorldKind, controller: str) -> None:
+    def _check_disturbances(self, set_: Any, world: str, controller: str) -> None:
         specs = self.disturbances
         if isinstance(specs, str):
             specs = (specs,)
@@ -339,43 +274,95 @@ class RunConfig:
         set_(self, "disturbances", specs)
         if not specs:
             return
+        from bas_acc.cosim.world import world_class
         from bas_acc.disturbances import Channel
 
         channels = _disturbance_channels(specs, self.dt)
-        if world is not WorldKind.ANALYTIC and any(c.channel is Channel.LEAD for c in channels):
-            raise ConfigError(f"lead disturbances need world analytic, got world='{world.value}'")
+        if not world_class(world).scripted_lead and any(
+            c.channel is Channel.LEAD for c in channels
+        ):
+            hosts = _worlds_where(lambda w: w.scripted_lead)
+            raise ConfigError(
+                f"lead disturbances need {_world_list(hosts, 'or') if hosts else 'a scripted lead'}"
+                f", got world='{world}'"
+            )
         if self.simulator_model:
             raise ConfigError(
                 f"disturbances need a controller of bas_acc: with controller {controller} "
-                f"in world {world.value} SUMO's own model drives the follower, got "
+                f"in world {world} SUMO's own model drives the follower, got "
                 f"disturbances={list(specs)!r}"
             )
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-able dict of the fields that apply (enums as values; ``None`` left out)."""
-        out: dict[str, Any] = {}
+        """A JSON-able dict of what applies, flat: the world's and controller's options as keys.
+
+        Tuples become lists and tables dicts; what is ``None`` (does not apply) is left out.
+        """
+        out: dict[str, Any] = {"world": self.world}
+        out.update(_plain(self.world_options))
         for f in dataclasses.fields(self):
+            if f.name in ("world", "world_options"):
+                continue
             v = getattr(self, f.name)
             if v is None:
                 continue
             if f.name == "controller_options":
                 out.update(v)
                 continue
-            if isinstance(v, Enum):
-                v = v.value
-            elif isinstance(v, tuple):
-                v = list(v)
-            elif isinstance(v, Mapping):
-                v = dict(v)
-            out[f.name] = v
+            out[f.name] = _plain({f.name: v})[f.name]
         return out
 
 
-def _refuse(name: str, value: object, applies_to: str, world: WorldKind) -> None:
-    if value is not None:
-        raise ConfigError(
-            f"{name} applies only to {applies_to}, got {name}={value!r} with world='{world.value}'"
-        )
+def _plain(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` without ``None``s, tuples as lists and tables as dicts (JSON-able)."""
+    out: dict[str, Any] = {}
+    for k, v in values.items():
+        if v is None:
+            continue
+        if isinstance(v, tuple):
+            v = list(v)
+        elif isinstance(v, Mapping):
+            v = dict(v)
+        out[k] = v
+    return out
+
+
+def _world_name(value: object) -> str:
+    """A world name as registered (registered names are case-insensitive), or a reference."""
+    from bas_acc.cosim.world import WORLDS
+
+    names = WORLDS.names()
+    if isinstance(value, str):
+        name = value.strip()
+        if name.lower() in names:
+            return name.lower()
+        if name in WORLDS:  # package.module:Class, loaded (and checked) by RunConfig
+            return name
+    raise ConfigError(
+        f"world must be one of {', '.join(names)} or package.module:Class, got world={value!r}"
+    )
+
+
+def _world_list(names: tuple[str, ...] | list[str], joiner: str) -> str:
+    """``world sumo``, ``worlds analytic and sumo``, ``world highway or sumo``."""
+    if len(names) == 1:
+        return f"world {names[0]}"
+    head = ", ".join(names[:-1])
+    return f"{'worlds' if joiner == 'and' else 'world'} {head} {joiner} {names[-1]}"
+
+
+def _worlds_where(test: Any) -> list[str]:
+    """The registered worlds whose class passes ``test`` (those that cannot load left out)."""
+    from bas_acc.cosim.world import WORLDS, world_class
+
+    out = []
+    for name in WORLDS.names():
+        try:
+            if test(world_class(name)):
+                out.append(name)
+        except ConfigError:
+            continue
+    return out
 
 
 def _controller_name(value: object) -> str:
@@ -393,20 +380,53 @@ def _owners(option: str) -> tuple[str, ...]:
     return declared_options().get(option, (None, ()))[1]
 
 
-FIELDS = tuple(f.name for f in dataclasses.fields(RunConfig))
-_FIELDS = frozenset(FIELDS)
+_DATA_FIELDS = tuple(f.name for f in dataclasses.fields(RunConfig))
+_DATA_SET = frozenset(_DATA_FIELDS)
+_CONTAINERS = ("world_options", "controller_options")
+
+#: Every top-level key of a run but the controllers' options: the fields of
+#: :class:`RunConfig` and the options of every registered world (read from the
+#: registry on first use, so ``import bas_acc.config`` stays light).
+FIELDS: tuple[str, ...]
 
 
-def _split(controller: object, given: Mapping[str, Any], *, lenient: bool) -> tuple[dict, dict]:
-    """``given`` as (run fields, options of ``controller``).
+def _run_fields() -> tuple[str, ...]:
+    from bas_acc.cosim.world import declared_world_options
 
-    A key that is neither is another controller's option (refused, or with
-    ``lenient`` dropped with a :class:`ConfigWarning`) or unknown (refused).
+    return (*_DATA_FIELDS, *(n for n in declared_world_options() if n not in _DATA_SET))
+
+
+def __getattr__(name: str) -> Any:
+    if name == "FIELDS":
+        return _run_fields()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _split(
+    controller: object, world: str, given: Mapping[str, Any], *, lenient: bool
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """``given`` as (run fields, world options, options of ``controller``).
+
+    A world option is any registered world's (RunConfig refuses one its world does
+    not take). A key that is none of these is another controller's option
+    (refused, or with ``lenient`` dropped with a :class:`ConfigWarning`) or
+    unknown (refused).
     """
-    fields = {k: v for k, v in given.items() if k in _FIELDS}
-    rest = {k: v for k, v in given.items() if k not in _FIELDS and v is not None}
+    from bas_acc.cosim.world import declared_world_options, world_class
+
+    world_keys = set(declared_world_options()) | {o.name for o in world_class(world).options}
+    fields: dict[str, Any] = {}
+    world_options: dict[str, Any] = {}
+    rest: dict[str, Any] = {}
+    for key, value in given.items():
+        if key in _DATA_SET:
+            fields[key] = value
+        elif key in world_keys:
+            world_options[key] = value
+        elif value is not None:
+            rest[key] = value
     if not rest:
-        return fields, {}
+        return fields, world_options, {}
     from bas_acc.controllers import CONTROLLERS
 
     name = _controller_name(controller)
@@ -418,7 +438,7 @@ def _split(controller: object, given: Mapping[str, Any], *, lenient: bool) -> tu
             continue
         takes = _owners(key)
         if not takes:
-            allowed = sorted(_FIELDS | declared)
+            allowed = sorted((set(_run_fields()) - set(_CONTAINERS)) | declared | world_keys)
             raise ConfigError(f"unknown run option {key!r}; allowed: {', '.join(allowed)}")
         if not lenient:
             raise ConfigError(
@@ -429,87 +449,73 @@ def _split(controller: object, given: Mapping[str, Any], *, lenient: bool) -> tu
             ConfigWarning(f"{key} is not used by controller {name}; left out ({key}={value!r})"),
             stacklevel=3,
         )
-    return fields, options
+    return fields, world_options, options
 
 
 def make_run_config(base: RunConfig | None = None, **overrides: Any) -> RunConfig:
     """Return ``base`` (default: defaults) with ``overrides`` applied; unknown keys fail.
 
-    ``overrides`` may name the controller's options (``gains=...``) as keys; a new
-    controller starts from its own option defaults, not ``base``'s options.
+    ``overrides`` may name the world's and the controller's options (``initial=...``,
+    ``gains=...``) as keys (``None``: unset); a new world or controller starts from
+    its own option defaults, not ``base``'s options.
     """
-    values: dict[str, Any] = {} if base is None else {f: getattr(base, f) for f in FIELDS}
+    values: dict[str, Any] = {} if base is None else {f: getattr(base, f) for f in _DATA_FIELDS}
+    world = _world_name(overrides.get("world", values.get("world", RunConfig.world)))
+    if base is not None and world != base.world:
+        values["world_options"] = {}
     if base is not None and overrides.get("controller", base.controller) != base.controller:
         values["controller_options"] = {}
     controller = overrides.get("controller", values.get("controller", RunConfig.controller))
-    fields, options = _split(controller, overrides, lenient=False)
+    fields, world_options, options = _split(controller, world, overrides, lenient=False)
     values.update(fields)
+    if world_options:
+        merged = {**values.get("world_options", {}), **world_options}
+        values["world_options"] = {k: v for k, v in merged.items() if v is not None}
     if options:
         values["controller_options"] = {**values.get("controller_options", {}), **options}
     return RunConfig(**values)
 
 
 def resolve_run_config(**given: Any) -> RunConfig:
-    """Resolve a run: the scenario's defaults first, then what was given (``None``: not given).
+    """Resolve a run: the world's defaults first (its scenario's), then what was given.
 
-    Keys are the fields of :class:`RunConfig` and the chosen controller's options.
-    Refuses contradictions between given options (see :class:`RunConfig`); an
-    option of another controller is dropped with a :class:`ConfigWarning` naming
-    it, so the logged configuration is what ran.
+    Keys are the fields of :class:`RunConfig`, the world's options and the chosen
+    controller's options (``None``: not given). Refuses contradictions between
+    given options (see :class:`RunConfig`); an option of another controller is
+    dropped with a :class:`ConfigWarning` naming it, so the logged configuration
+    is what ran.
     """
-    given = {k: v for k, v in given.items() if v is not None}
-    world = _enum(WorldKind, "world", given.get("world", RunConfig.world))
-    given, options = _split(given.get("controller", RunConfig.controller), given, lenient=True)
-    if options:
-        given["controller_options"] = {**given.get("controller_options", {}), **options}
-    values: dict[str, Any] = {}
-    scenario = _scenario_of(world, given)
-    if scenario is not None:
-        values.update(duration=scenario.duration, dt=scenario.dt, v_desired=scenario.v_desired,
-                      tau_d=scenario.tau_d)  # fmt: skip
-        if world is WorldKind.SUMO:
-            values["ego"] = scenario.ego_id
-            if given.get("ego") is not None and given["ego"] == scenario.lead_id:
-                raise ConfigError(
-                    f"ego must be the follower, not the scenario's lead, got ego={given['ego']!r} "
-                    f"in scenario {scenario.name!r}"
-                )
-        if world is WorldKind.ANALYTIC:
-            if scenario.initial is not None:
-                values["initial"] = tuple(scenario.initial)
-            if len(scenario.lead_profile) > 1:  # the scenario's scripted lead, as SUMO is given
-                from bas_acc.lead.scripted import Piecewise
+    from bas_acc.cosim.world import world_class
 
-                values["lead"] = Piecewise(
-                    times=tuple(t for t, _ in scenario.lead_profile),
-                    speeds=tuple(v for _, v in scenario.lead_profile),
-                ).spec
-                if "initial" in given and "lead" not in given:
-                    values.pop("lead")  # the user's own initial state: a constant lead
-            if "lead" in given and "initial" not in given and "initial" in values:
-                v0 = _lead_profile(str(given["lead"]), values["initial"][0],
-                                   given.get("dt", values["dt"])).v0()  # fmt: skip
-                values["initial"] = (v0, *values["initial"][1:])
-    values.update(given)
+    given = {k: v for k, v in given.items() if v is not None}
+    world = _world_name(given.get("world", RunConfig.world))
+    fields, world_options, options = _split(
+        given.get("controller", RunConfig.controller), world, given, lenient=True
+    )
+    if isinstance(fields.get("world_options"), Mapping):
+        world_options = {**fields.pop("world_options"), **world_options}
+    if options:
+        fields["controller_options"] = {**fields.get("controller_options", {}), **options}
+    defaults = world_class(world).run_defaults({**fields, **world_options})
+    values = {k: v for k, v in defaults.items() if k in _DATA_SET}
+    values.update(fields)
+    if "world_options" not in values:
+        values["world_options"] = {
+            **{k: v for k, v in defaults.items() if k not in _DATA_SET},
+            **world_options,
+        }
     return RunConfig(**values)
 
 
-def _scenario_of(world: WorldKind, given: Mapping[str, Any]) -> Any:
-    """The bundled scenario whose defaults apply, or None (highway world, own .sumocfg)."""
-    if world is WorldKind.HIGHWAY or given.get("sumo_config") is not None:
-        return None
-    name = given.get("scenario", "paper")
-    if world is WorldKind.ANALYTIC and name == "paper":
-        return None  # the analytic world's defaults are the paper's scenario
-    if not isinstance(name, str):
-        raise ConfigError(f"scenario must be a scenario name, got scenario={name!r}")
-    from bas_acc.cosim.scenarios import load_scenario
-
-    return load_scenario(name)
-
-
 def load_run_toml(path: str | Path) -> dict[str, Any]:
-    """Read a run file (the keys of :class:`RunConfig`, flat) into a dict; unknown keys fail."""
+    """Read a run file (the keys of a run, flat) into a dict; unknown keys fail.
+
+    The keys are :data:`FIELDS` (the run's fields and every registered world's
+    options) and every registered controller's options; whether they apply to
+    the run's world and controller is :class:`RunConfig`'s to say.
+    """
+    from bas_acc.controllers import declared_options
+
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"config must be an existing TOML file, got config='{p}'")
@@ -520,9 +526,11 @@ def load_run_toml(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
     out = normalize_keys(data, str(p))
-    unknown = sorted(set(out) - _FIELDS)
+    allowed = set(_run_fields()) | set(declared_options())
+    unknown = sorted(set(out) - allowed)
     if unknown:
-        raise ConfigError(f"{p}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(_FIELDS))}")
+        listed = sorted(allowed - set(_CONTAINERS))
+        raise ConfigError(f"{p}: unknown key {unknown[0]!r}; allowed: {', '.join(listed)}")
     return out
 
 

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from bas_acc.config import RunConfig, WorldKind, make_run_config
+from bas_acc.config import RunConfig, make_run_config
 from bas_acc.disturbances import Channel, make_disturbance
 from bas_acc.errors import ConfigError
 
@@ -315,7 +315,7 @@ def _seed_stats(
         return [(r, float(h), bool(v > 0), float(z)) for r, h, v, z in
                 zip(b.reasons(), b.min_h, b.violation_steps, b.max_abs_z, strict=True)], \
             "vectorized"  # fmt: skip
-    fn, path = (_loop_stats, "loop") if cfg.world is WorldKind.ANALYTIC else (_run_stats, "run")
+    fn, path = (_loop_stats, "loop") if cfg.world == "analytic" else (_run_stats, "run")
     if workers > 1 and len(seeds) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
@@ -529,7 +529,7 @@ def plot_sweep(result: SweepResult, path: str | Path, *, title: str | None = Non
     base = cfg.base
     shape = cfg.template.split("(")[0]
     default = (
-        f"{base.world.value} · {base.scenario} · {len(cfg.seeds)} seeds per point · "
+        f"{base.world} · {base.scenario} · {len(cfg.seeds)} seeds per point · "
         f"{shape} disturbance on {cfg.channel.value} · dt {base.dt:g} s · {base.duration:g} s"
     )
     fig.suptitle(title or default)

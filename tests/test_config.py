@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 from bas_acc import cli
 from bas_acc.config import (
     MAX_SEED,
-    WorldKind,
     load_run_toml,
     make_run_config,
     resolve_run_config,
@@ -28,7 +27,7 @@ from bas_acc.errors import ConfigError, ConfigWarning, UnsafeInitialStateError
 
 def test_defaults_are_the_paper_scenario_in_sumo():
     cfg = make_run_config()
-    assert cfg.world is WorldKind.SUMO and cfg.scenario == "paper" and cfg.ego == "ego"
+    assert cfg.world == "sumo" and cfg.scenario == "paper" and cfg.ego == "ego"
     assert (cfg.v_desired, cfg.tau_d, cfg.dt) == (22.0, 1.8, 0.01)
     assert cfg.controller == "pidb"
     assert cfg.controller_options == {"gains": "K2", "gamma": 1.0, "barrier_mode": "integrated"}
@@ -57,8 +56,10 @@ def test_analytic_defaults_are_the_papers_initial_state():
         ({"duration": True}, "duration must be a number, got duration=True"),
         ({"duration": 1e12}, "duration/dt must be at most 1e+08 steps"),
         ({"duration": 0.001}, "duration must be at least dt=0.01 s"),
-        ({"world": "mars"}, "world must be one of analytic, sumo, highway, got world='mars'"),
-        ({"world": 5}, "world must be one of analytic, sumo, highway, got world=5"),
+        ({"world": "mars"}, "world must be one of analytic, highway, sumo or package.module:Class, got world='mars'"),
+        ({"world": 5}, "world must be one of analytic, highway, sumo or package.module:Class, got world=5"),
+        ({"world": "nowhere.mod:World"}, "world 'nowhere.mod:World' cannot be loaded"),
+        ({"world": "fractions:Fraction"}, "world 'fractions:Fraction' (fractions:Fraction) is not a world: it lacks options, simulator_models"),
         ({"controller": "x"}, "controller must be one of cbf-qp, idm, pid, pidb, sumo-acc, sumo-idm or package.module:Class"),
         ({"controller": 3}, "controller must be a non-empty string, got controller=3"),
         ({"barrier_mode": "guess"}, "barrier_mode must be one of integrated, computed"),
@@ -98,7 +99,7 @@ def test_analytic_defaults_are_the_papers_initial_state():
         ({"world": "highway", "highway": {"vehicles_count": -3}}, "highway vehicles_count must be a number >= 0"),
         ({"world": "highway", "highway": {"vehicles_count": 2.5}}, "highway vehicles_count must be an integer"),
         ({"world": "highway", "highway": {"vehicles_count": 10**9}}, "highway vehicles_count must be at most 1000"),
-        ({"controller": "sumo-acc", "world": "analytic"}, "controller sumo-acc is SUMO's own model and needs world sumo or highway"),
+        ({"controller": "sumo-acc", "world": "analytic"}, "controller sumo-acc is SUMO's own model and needs world highway or sumo, got world='analytic'"),
         ({"controller": "idm", "gains": "K1"}, "gains applies only to controller pid, pidb, got gains='K1' with controller='idm'"),
     ],
 )  # fmt: skip
@@ -197,6 +198,28 @@ def test_toml_unknown_and_doubled_keys(tmp_path):
         load_run_toml(p)
 
 
+def test_a_run_toml_takes_the_world_and_controller_options(tmp_path):
+    # flat keys, as on the command line: the world's (initial, lead) and the controller's (gains)
+    p = tmp_path / "run.toml"
+    p.write_text('world = "analytic"\ninitial = [12, 18, 150]\ngains = [1, 2, 3, 4]\n')
+    cfg = resolve_run_config(**load_run_toml(p))
+    assert cfg.initial == (12.0, 18.0, 150.0) and cfg.option("gains") == "1,2,3,4"
+    p.write_text('world = "analytic"\nego = "ego"\n')  # another world's option: taken, then refused
+    with pytest.raises(ConfigError, match=re.escape("ego applies only to world sumo, got ego='ego'")):
+        resolve_run_config(**load_run_toml(p))
+
+
+def test_world_options_are_the_worlds_and_start_afresh_with_another_world():
+    cfg = make_run_config(world="analytic", initial="10,18,100")
+    assert dict(cfg.world_options) == {"scenario": "paper", "initial": (10.0, 18.0, 100.0)}
+    assert (cfg.initial, cfg.world_option("initial")) == ((10.0, 18.0, 100.0),) * 2
+    sumo = make_run_config(cfg, world="sumo")  # the analytic initial state does not follow
+    assert dict(sumo.world_options) == {"scenario": "paper", "ego": "ego"} and sumo.initial is None
+    assert make_run_config(cfg, lead="constant(v=10)").initial == (10.0, 18.0, 100.0)
+    with pytest.raises(ConfigError, match=re.escape("world_options must be a table, got world_options=3")):
+        make_run_config(world_options=3)
+
+
 def _cli_run(monkeypatch, capsys, *args):
     monkeypatch.setattr(sys, "argv", ["bas-acc", "run", *args])
     with pytest.raises(SystemExit) as info:
@@ -212,7 +235,8 @@ def _cli_run(monkeypatch, capsys, *args):
         ("disturbances = 7", "disturbances must be a list"),
         ("out = 9", "out must be a non-empty string"),
         ('record = "yes"', "record must be true or false"),
-        ("sumo_config = 5", "sumo_config must be a non-empty string"),
+        ('world = "sumo"\nsumo_config = 5', "sumo_config must be a non-empty string"),
+        ("sumo_config = 5", "sumo_config applies only to world sumo, got sumo_config=5 with world='analytic'"),
         ("highway = 3", "highway applies only to world highway"),
         ('world = "highway"\nhighway = 3', "highway must be a table"),
         ('world = "highway"\n[highway]\nvehicles_count = "many"', "vehicles_count must be a number"),

@@ -4,20 +4,161 @@ The lead moves along a speed profile (its position integrated with Simpson's
 rule, which is RK4 for ``ẋ = v(t)``); the follower is whatever state the loop
 applies. The gap is ``D = x_lead − x_follower`` (bumper to bumper); ``D ≤ 0``
 is a collision and ends the run.
+
+Its run options are ``initial`` (``V_LEAD,V_EGO,GAP``), ``lead`` (a lead profile)
+and ``scenario`` (a bundled scenario whose initial state and scripted lead it takes).
 """
 
 from __future__ import annotations
 
-from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
-from bas_acc.errors import ConfigError, check_positive
-from bas_acc.lead.scripted import Constant, LeadProfile
+import functools
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from bas_acc.config import MAX_SPEED, RunConfig
+from bas_acc.cosim.world import BaseWorld, LeadSnapshot, WorldEvent, WorldSnapshot
+from bas_acc.errors import ConfigError, UnsafeInitialStateError, WorldError, check_positive
+from bas_acc.lead.scripted import Constant, Cycle, LeadProfile
+from bas_acc.plugins import Option
 from bas_acc.vehicle import PAPER_VEHICLE, FollowerState, VehicleParams, acceleration
 
-__all__ = ["AnalyticWorld"]
+__all__ = ["AnalyticWorld", "parse_initial", "DEFAULT_INITIAL", "MAX_GAP"]
+
+DEFAULT_INITIAL = (10.0, 18.0, 150.0)  # [m/s, m/s, m] the paper's initial state
+MAX_GAP = 1.0e6  # [m]
 
 
-class AnalyticWorld:
+def parse_initial(text: str) -> tuple[float, float, float]:
+    """Parse ``V_LEAD,V_EGO,GAP`` (its domain is checked by :class:`AnalyticWorld`)."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial='{text}'")
+    return values  # type: ignore[return-value]
+
+
+def _initial(value: object) -> tuple[float, float, float]:
+    """``initial`` as ``(v_lead, v_ego, gap)``: speeds in [0, MAX_SPEED], gap in (0, MAX_GAP]."""
+    init = parse_initial(value) if isinstance(value, str) else value
+    if not isinstance(init, (tuple, list)) or len(init) != 3:
+        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in init):
+        raise ConfigError(f"initial must be three numbers V_LEAD,V_EGO,GAP, got initial={value!r}")
+    v_l, v_f, gap = (float(x) for x in init)
+    for label, v in (("V_LEAD", v_l), ("V_EGO", v_f)):
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_SPEED):
+            raise ConfigError(
+                f"initial {label} must be a speed in [0, {MAX_SPEED:g}] m/s, got initial={value!r}"
+            )
+    if not (math.isfinite(gap) and 0.0 < gap <= MAX_GAP):
+        raise ConfigError(
+            f"initial GAP must be a distance in (0, {MAX_GAP:g}] m, got initial={value!r}"
+        )
+    return (v_l, v_f, gap)
+
+
+@functools.lru_cache(maxsize=256)
+def _lead_profile(spec: str, default_v: float, dt: float) -> Any:
+    """The parsed lead profile (cached: a batch checks the same spec for many runs)."""
+    from bas_acc.lead.scripted import Sinusoid, parse_lead_profile
+
+    profile = parse_lead_profile(spec, default_v=default_v)
+    if isinstance(profile, Sinusoid) and profile.period < 2 * dt:
+        raise ConfigError(
+            f"lead sinusoid period must be at least 2*dt={2 * dt:g} s (the control period "
+            f"cannot follow a faster lead), got period={profile.period:g} in lead='{spec}'"
+        )
+    return profile
+
+
+_SCENARIO = Option("scenario", str, "paper", help="a bundled scenario: its initial state and lead")
+_INITIAL = Option("initial", str, "10,18,150", unit="m/s,m/s,m",
+                  help="V_LEAD,V_EGO,GAP (or a list of three numbers); h(x0) > 0")  # fmt: skip
+_LEAD = Option("lead", str, None, help="a lead profile, e.g. brake(v=30, decel=8, at=10)")
+
+
+class AnalyticWorld(BaseWorld):
     """A single lead on a scripted profile ahead of the follower, on an endless road."""
+
+    options = (_SCENARIO, _INITIAL, _LEAD)
+    scripted_lead = True
+
+    @classmethod
+    def run_defaults(cls, given: Mapping[str, Any]) -> dict[str, Any]:
+        """A scenario's duration, dt, v_d, τ_d, initial state and scripted lead (paper: none).
+
+        An ``initial`` given without ``lead`` keeps the lead constant; a ``lead``
+        given without ``initial`` starts the scenario's lead at the profile's speed.
+        """
+        from bas_acc.cosim.scenarios import named_scenario, scenario_run_fields
+
+        name = given.get("scenario", "paper")
+        if name == "paper":
+            return {}  # this world's defaults are the paper's scenario
+        scenario = named_scenario(name)
+        values: dict[str, Any] = scenario_run_fields(scenario)
+        if scenario.initial is not None:
+            values["initial"] = tuple(scenario.initial)
+        if len(scenario.lead_profile) > 1:  # the scenario's scripted lead, as SUMO is given
+            from bas_acc.lead.scripted import Piecewise
+
+            values["lead"] = Piecewise(
+                times=tuple(t for t, _ in scenario.lead_profile),
+                speeds=tuple(v for _, v in scenario.lead_profile),
+            ).spec
+            if "initial" in given and "lead" not in given:
+                values.pop("lead")  # the user's own initial state: a constant lead
+        if "lead" in given and "initial" not in given and "initial" in values:
+            v0 = _lead_profile(str(given["lead"]), values["initial"][0],
+                               given.get("dt", values["dt"])).v0()  # fmt: skip
+            values["initial"] = (v0, *values["initial"][1:])
+        return values
+
+    @classmethod
+    def resolve_options(cls, options: dict[str, Any], run: RunConfig) -> dict[str, Any]:
+        """``initial`` checked (default the paper's) and safe, ``lead`` parsed and agreeing."""
+        scenario = options.get("scenario")
+        scenario = "paper" if scenario is None else _SCENARIO.parse(scenario)
+        given_initial = options.get("initial")
+        initial = _initial(DEFAULT_INITIAL if given_initial is None else given_initial)
+        lead = options.get("lead")
+        if lead is not None:
+            profile = _lead_profile(_LEAD.parse(lead), initial[0], run.dt)
+            lead = profile.spec
+            v0 = profile.v0()
+            if v0 != initial[0]:
+                if given_initial is not None:
+                    raise ConfigError(
+                        f"initial V_LEAD={initial[0]:g} m/s contradicts lead {profile.spec}, "
+                        f"which starts at {v0:g} m/s; give one of them"
+                    )
+                initial = (v0, initial[1], initial[2])
+        h0 = initial[2] - run.tau_d * initial[1]
+        if h0 <= 0:
+            raise UnsafeInitialStateError(
+                f"initial state must be safe (h = D - tau_d*v_f > 0), got h={h0:.3f} m "
+                f"with D={initial[2]:g} m, v_f={initial[1]:g} m/s, tau_d={run.tau_d:g} s"
+            )
+        return {"scenario": scenario, "initial": initial, "lead": lead}
+
+    @classmethod
+    def from_config(cls, cfg: RunConfig, disturbance: Any = None) -> AnalyticWorld:
+        """The run's initial state and lead profile, with its ``lead:`` disturbances on top."""
+        from bas_acc.lead.scripted import parse_lead_profile
+
+        v_l0 = cfg.initial[0]
+        lead = parse_lead_profile(cfg.lead, default_v=v_l0) if cfg.lead else None
+        if disturbance is not None and disturbance.lead_specs:
+            from bas_acc.disturbances import perturb_lead
+
+            base = lead if lead is not None else Constant(v=v_l0)
+            lead = perturb_lead(base, disturbance.lead_specs, seed=cfg.seed)
+        return cls(initial=cfg.initial, lead=lead, dt=cfg.dt)
 
     def __init__(
         self,
@@ -65,6 +206,8 @@ class AnalyticWorld:
 
     def step(self) -> list[WorldEvent]:
         """Advance the lead by one ``dt`` and move the follower to the applied state."""
+        if self._ended is not None:
+            raise WorldError(f"the world has ended ({self._ended}); reset() to run again")
         dt = self.dt
         t0 = self._t
         v_mid = self.lead.speed_accel(t0 + 0.5 * dt)[0]
@@ -83,12 +226,16 @@ class AnalyticWorld:
             events.append(WorldEvent(t1, "collision", {"collider": "ego", "victim": self.lead_id}))
         return events
 
+    def attachments(self) -> list[Path]:
+        """A cycle lead's CSV (under any lead disturbances), else nothing."""
+        lead: Any = self.lead
+        while not isinstance(lead, Cycle) and getattr(lead, "base", None) is not None:
+            lead = lead.base  # a lead disturbance wraps the profile it perturbs
+        return [Path(lead.path)] if isinstance(lead, Cycle) else []
+
     def close(self) -> None:
         """Nothing to release."""
         self._closed = True
 
     def __enter__(self) -> AnalyticWorld:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

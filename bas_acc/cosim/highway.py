@@ -36,8 +36,9 @@ Coordinates: SUMO's road starts where highway-env's lanes start (x = 0), so
 bumpers). Lane ids are mirrored: SUMO lane = ``lanes_count - 1 - highway-env lane``
 (highway-env's lane 0 is the leftmost, SUMO's the rightmost).
 
-highway_env and gymnasium are imported when the world is built, not by
-``import bas_acc.cosim``.
+Its one run option is ``highway``, a table (``[highway]`` in a run TOML) read by
+:meth:`HighwayConfig.from_mapping`. highway_env and gymnasium are imported when
+the options are checked or the world is built, not by ``import bas_acc.cosim``.
 """
 
 from __future__ import annotations
@@ -52,13 +53,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bas_acc.cosim.scenarios import SCENARIO_ROOT
 from bas_acc.cosim.sumo import MODEL_VTYPES, EgoModel, SumoWorld
-from bas_acc.cosim.world import WorldEvent, WorldSnapshot
+from bas_acc.cosim.world import BaseWorld, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, check_positive
+from bas_acc.plugins import Option
 from bas_acc.vehicle import FollowerState
+
+if TYPE_CHECKING:
+    from bas_acc.config import RunConfig
 
 __all__ = [
     "HIGHWAY_SUMO_ROOT",
@@ -303,16 +308,21 @@ def _use_fast_neighbours(road: Any) -> bool:
     return True
 
 
-class HighwayWorld:
+_HIGHWAY = Option(
+    "highway", dict, None,
+    help="env, simulation_frequency [Hz], initial_time_headway [s], fast_neighbours and keys "
+    "of the env's default_config()",
+)  # fmt: skip
+
+
+class HighwayWorld(BaseWorld):
     """highway-env traffic, SUMO follower and mirrored lead, stepped in lockstep.
 
     Parameters
     ----------
     settings
-        A :class:`HighwayConfig`, its flat mapping (``RunConfig.highway``, e.g.
-        ``{"env": "highway-v0", "vehicles_count": 25, "lanes_count": 3}``), or a whole
-        :class:`~bas_acc.config.RunConfig` (then ``dt``, ``seed`` and the SUMO ego model
-        come from it).
+        A :class:`HighwayConfig` or its flat mapping (``RunConfig.highway``, e.g.
+        ``{"env": "highway-v0", "vehicles_count": 25, "lanes_count": 3}``).
     dt
         Control period and SUMO step [s]; ``1/(simulation_frequency·dt)`` must be an integer.
     seed
@@ -322,23 +332,43 @@ class HighwayWorld:
         lets SUMO's ACC or IDM drive the follower behind the mirrored lead.
     """
 
+    options = (_HIGHWAY,)
+    simulator_models = frozenset(MODEL_VTYPES)
+
+    @classmethod
+    def resolve_options(cls, options: dict[str, Any], run: RunConfig) -> dict[str, Any]:
+        """The ``highway`` table checked against the env's ``default_config()`` and ``dt``.
+
+        Imports highway-env (about 2 s, once per process).
+        """
+        table = options.get("highway")
+        table = {} if table is None else _HIGHWAY.parse(table)
+        settings = HighwayConfig.from_mapping(table)
+        settings.check_env_options()
+        settings.steps_per_highway_step(run.dt)
+        return {"highway": table}
+
+    @classmethod
+    def from_config(cls, cfg: RunConfig, disturbance: Any = None) -> HighwayWorld:
+        """The run's ``highway`` table; SUMO's own model drives ego for ``sumo-acc``/``-idm``."""
+        ego_type = MODEL_VTYPES.get(cfg.simulator_model)
+        return cls(
+            cfg.highway,
+            dt=cfg.dt,
+            seed=cfg.seed,
+            ego_model=EgoModel.SUMO if ego_type else EgoModel.EXTERNAL,
+            ego_type=ego_type,
+        )
+
     def __init__(
         self,
-        settings: HighwayConfig | Mapping[str, Any] | Any | None = None,
+        settings: HighwayConfig | Mapping[str, Any] | None = None,
         *,
         dt: float = 0.01,
         seed: int | None = None,
         ego_model: EgoModel | str = EgoModel.EXTERNAL,
         ego_type: str | None = None,
     ) -> None:
-        from bas_acc.config import RunConfig
-
-        if isinstance(settings, RunConfig):
-            cfg = settings
-            settings = cfg.highway
-            dt, seed = cfg.dt, cfg.seed
-            ego_type = MODEL_VTYPES.get(cfg.simulator_model)
-            ego_model = EgoModel.SUMO if ego_type else EgoModel.EXTERNAL
         if not isinstance(settings, HighwayConfig):
             settings = HighwayConfig.from_mapping(settings)  # type: ignore[arg-type]
         self.settings: HighwayConfig = settings
@@ -404,6 +434,14 @@ class HighwayWorld:
         names = ("highway_env.sumocfg", "highway_env.rou.xml", f"lanes_{lanes}.net.xml",
                  "highway_env.nod.xml", "highway_env.edg.xml", "generate.sh")  # fmt: skip
         return tuple(HIGHWAY_SUMO_ROOT / n for n in names)
+
+    def attachments(self) -> list[Path]:
+        """The shipped SUMO files this world runs on (:attr:`files`)."""
+        return list(self.files)
+
+    def metadata(self) -> dict[str, Any]:
+        """``highway_resolved``: the settings the world ran with, defaults included."""
+        return {"highway_resolved": self.settings.to_dict()}
 
     # ------------------------------------------------------------------ lifecycle
 

@@ -4,6 +4,8 @@
 user left unset from the scenario and checks everything; :func:`run` builds the
 world, the controller and the recorder and calls
 :func:`bas_acc.cosim.loop.simulate`. Every check happens before the first step.
+Nothing here names a world: the world class (:func:`bas_acc.cosim.world.world_class`)
+builds itself from the configuration and gives the log its attachments and metadata.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from bas_acc.config import RunConfig, WorldKind, resolve_run_config
+from bas_acc.config import RunConfig, resolve_run_config
 from bas_acc.cosim.loop import RunResult, simulate
-from bas_acc.errors import ConfigError, UnsafeInitialStateError
+from bas_acc.errors import UnsafeInitialStateError
 
 __all__ = [
     "RunOutcome",
@@ -39,14 +41,6 @@ class RunOutcome:
     path: Path | None
 
 
-def _load_scenario(cfg: RunConfig) -> Any:
-    from bas_acc.cosim.scenarios import load_scenario
-
-    if cfg.sumo_config is not None or cfg.scenario is None:
-        return None
-    return load_scenario(cfg.scenario)
-
-
 def build_controller(cfg: RunConfig) -> Any:
     """The controller named by the configuration, with its options and the run's v_d, τ_d."""
     from bas_acc.controllers import make_controller
@@ -57,51 +51,16 @@ def build_controller(cfg: RunConfig) -> Any:
 
 
 def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
-    """The world named by the configuration, not yet reset."""
-    if cfg.world is WorldKind.ANALYTIC:
-        from bas_acc.cosim.analytic import AnalyticWorld
-        from bas_acc.lead.scripted import Constant, parse_lead_profile
+    """The world named by the configuration (its class's ``from_config``), not yet reset."""
+    from bas_acc.cosim.world import world_class
 
-        lead = parse_lead_profile(cfg.lead, default_v=cfg.initial[0]) if cfg.lead else None
-        if disturbance is not None and disturbance.lead_specs:
-            from bas_acc.disturbances import perturb_lead
-
-            base = lead if lead is not None else Constant(v=cfg.initial[0])
-            lead = perturb_lead(base, disturbance.lead_specs, seed=cfg.seed)
-        return AnalyticWorld(initial=cfg.initial, lead=lead, dt=cfg.dt)
-    if cfg.world is WorldKind.SUMO:
-        from bas_acc.cosim.sumo import SumoWorld
-
-        path = Path(cfg.sumo_config) if cfg.sumo_config else _load_scenario(cfg).sumocfg
-        from bas_acc.cosim.sumo import MODEL_VTYPES
-
-        ego_type = MODEL_VTYPES.get(cfg.simulator_model)
-        return SumoWorld(
-            path,
-            ego_id=cfg.ego,
-            dt=cfg.dt,
-            seed=cfg.seed,
-            ego_model="sumo" if ego_type else "external",
-            ego_type=ego_type,
-            max_depart_wait=cfg.duration,  # an ego departing after the run would end is refused
-        )
-    from bas_acc.cosim.highway import HighwayWorld
-    from bas_acc.cosim.sumo import MODEL_VTYPES
-
-    ego_type = MODEL_VTYPES.get(cfg.simulator_model)
-    return HighwayWorld(
-        cfg.highway,
-        dt=cfg.dt,
-        seed=cfg.seed,
-        ego_model="sumo" if ego_type else "external",
-        ego_type=ego_type,
-    )
+    return world_class(cfg.world).from_config(cfg, disturbance)
 
 
 def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
     """``logs/<time>-<scenario>-<controller>.mcap``."""
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
-    name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario or cfg.world.value
+    name = Path(cfg.sumo_config).stem if cfg.sumo_config else cfg.scenario or cfg.world
     return Path(folder) / f"{stamp}-{name}-{cfg.controller.replace(':', '.')}.mcap"
 
 
@@ -125,7 +84,7 @@ def _versions() -> dict[str, str]:
 
 
 def _check_initial_state(cfg: RunConfig, world: Any) -> None:
-    """A simulator's initial state must be safe (the analytic one is checked by RunConfig)."""
+    """The world's initial state must be safe (a simulator's is known only once it is reset)."""
     snap = world.observe()
     if snap.D is None:
         return
@@ -156,8 +115,7 @@ def run(
     recorder = None
     try:
         first = world.reset(seed=cfg.seed)
-        if cfg.world is not WorldKind.ANALYTIC:
-            _check_initial_state(cfg, world)
+        _check_initial_state(cfg, world)
         if cfg.record:
             from bas_acc.log import Recorder
 
@@ -167,9 +125,8 @@ def run(
             meta["versions"] = _versions()
             if disturbance is not None:
                 meta["disturbances_resolved"] = disturbance.describe()
-            if cfg.world is WorldKind.HIGHWAY:
-                meta["highway_resolved"] = world.settings.to_dict()
-            recorder = Recorder(path, meta, attachments=_attachments(cfg, world))
+            meta.update(world.metadata())
+            recorder = Recorder(path, meta, attachments=world.attachments())
             recorder.start()
         result = simulate(
             world,
@@ -190,21 +147,3 @@ def run(
         finally:
             world.close()  # SUMO/highway temporary folders go, whatever happened
     return RunOutcome(config=cfg, result=result, path=path)
-
-
-def _attachments(cfg: RunConfig, world: Any) -> list[Path]:
-    if cfg.world is WorldKind.HIGHWAY:
-        return list(world.files)
-    if cfg.world is WorldKind.ANALYTIC:
-        if cfg.lead and cfg.lead.startswith("cycle("):
-            from bas_acc.lead.scripted import parse_lead_profile
-
-            prof = parse_lead_profile(cfg.lead)
-            return [Path(prof.path)]  # type: ignore[attr-defined]
-        return []
-    if cfg.sumo_config:
-        return [Path(cfg.sumo_config)]
-    try:
-        return list(_load_scenario(cfg).files)
-    except (ConfigError, AttributeError):
-        return []

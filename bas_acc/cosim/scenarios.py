@@ -42,6 +42,8 @@ __all__ = [
     "Scenario",
     "list_scenarios",
     "load_scenario",
+    "named_scenario",
+    "scenario_run_fields",
     "scenario_for_config",
     "sumocfg_inputs",
     "sumocfg_begin",
@@ -303,6 +305,19 @@ def load_scenario(name_or_path: str | Path, root: Path = SCENARIO_ROOT) -> Scena
         names = ", ".join(p.parent.name for p in sorted(root.glob("*/scenario.toml")))
         raise ConfigError(f"unknown scenario {text!r}; available: {names}")
     return _from_folder(folder)
+
+
+def named_scenario(value: object) -> Scenario:
+    """The scenario a run option ``scenario`` names (:class:`ConfigError` if none)."""
+    if not isinstance(value, str):
+        raise ConfigError(f"scenario must be a scenario name, got scenario={value!r}")
+    return load_scenario(value)
+
+
+def scenario_run_fields(scenario: Scenario) -> dict[str, float]:
+    """The run fields a scenario sets: ``duration``, ``dt``, ``v_desired``, ``tau_d``."""
+    return {"duration": scenario.duration, "dt": scenario.dt, "v_desired": scenario.v_desired,
+            "tau_d": scenario.tau_d}  # fmt: skip
 
 
 def scenario_for_config(sumocfg: Path) -> Scenario | None:

@@ -26,6 +26,9 @@ lead's ``x`` is ``ego_x + D``. SUMO buffers its ``--error-log``: its warnings
 and errors become ``warning``/``error`` events when they reach the file (each
 stamped with the ``time=`` SUMO wrote), and the rest is in
 :attr:`SumoWorld.messages` after :meth:`SumoWorld.close`.
+
+Its run options are ``scenario`` (a bundled scenario, default ``paper``) or
+``sumo_config`` (a ``.sumocfg`` of your own), and ``ego`` (the follower's id).
 """
 
 from __future__ import annotations
@@ -40,22 +43,29 @@ import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from bas_acc.cosim.scenarios import (
     Scenario,
+    load_scenario,
+    named_scenario,
     read_routes,
     scenario_for_config,
+    scenario_run_fields,
     sumocfg_begin,
     sumocfg_inputs,
 )
-from bas_acc.cosim.world import LeadSnapshot, WorldEvent, WorldSnapshot
+from bas_acc.cosim.world import BaseWorld, LeadSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, WorldFatalError, check_positive
 from bas_acc.interrupt import PENDING, Interrupted
+from bas_acc.plugins import Option
 from bas_acc.vehicle import FollowerState
+
+if TYPE_CHECKING:
+    from bas_acc.config import RunConfig
 
 __all__ = ["EgoModel", "SumoWorld", "sumo_binary", "sumocfg_end", "MODEL_VTYPES"]
 
@@ -163,7 +173,12 @@ def _one_line(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
-class SumoWorld:
+_SCENARIO = Option("scenario", str, "paper", help="a bundled scenario (bas-acc scenarios)")
+_SUMO_CONFIG = Option("sumo_config", str, None, help="a .sumocfg of your own instead of a scenario")
+_EGO = Option("ego", str, None, help="the follower's id in the routes (default the scenario's)")
+
+
+class SumoWorld(BaseWorld):
     """SUMO (libsumo) world: lead and traffic from a ``.sumocfg``, ego commanded each step.
 
     Parameters
@@ -205,6 +220,58 @@ class SumoWorld:
     """
 
     _open: ClassVar[SumoWorld | None] = None
+    options = (_SCENARIO, _SUMO_CONFIG, _EGO)
+    simulator_models = frozenset(MODEL_VTYPES)
+
+    @classmethod
+    def run_defaults(cls, given: Mapping[str, Any]) -> dict[str, Any]:
+        """The scenario's duration, dt, v_d, τ_d and ego (nothing for a ``sumo_config``)."""
+        if given.get("sumo_config") is not None:
+            return {}
+        scenario = named_scenario(given.get("scenario", "paper"))
+        ego = given.get("ego")
+        if ego is not None and ego == scenario.lead_id:
+            raise ConfigError(
+                f"ego must be the follower, not the scenario's lead, got ego={ego!r} "
+                f"in scenario {scenario.name!r}"
+            )
+        return {**scenario_run_fields(scenario), "ego": scenario.ego_id}
+
+    @classmethod
+    def resolve_options(cls, options: dict[str, Any], run: RunConfig) -> dict[str, Any]:
+        """A scenario (default ``paper``) or an existing ``.sumocfg``, not both; ego's id."""
+        parsed = {o.name: None if options.get(o.name) is None else o.parse(options[o.name])
+                  for o in cls.options}  # fmt: skip
+        scenario, sumo_config, ego = parsed["scenario"], parsed["sumo_config"], parsed["ego"]
+        if sumo_config is None and scenario is None:
+            scenario = "paper"
+        if sumo_config is not None:
+            if scenario is not None:
+                raise ConfigError(
+                    f"give scenario or sumo_config, not both, got scenario={scenario!r} and "
+                    f"sumo_config={sumo_config!r}"
+                )
+            p = Path(sumo_config)
+            if p.suffix != ".sumocfg" or not p.is_file():
+                raise ConfigError(
+                    f"sumo_config must be an existing .sumocfg file, got sumo_config='{p}'"
+                )
+        return {"scenario": scenario, "sumo_config": sumo_config, "ego": ego or "ego"}
+
+    @classmethod
+    def from_config(cls, cfg: RunConfig, disturbance: Any = None) -> SumoWorld:
+        """The run's scenario or ``.sumocfg``; SUMO drives ego for ``sumo-acc``, ``sumo-idm``."""
+        path = Path(cfg.sumo_config) if cfg.sumo_config else load_scenario(cfg.scenario).sumocfg
+        ego_type = MODEL_VTYPES.get(cfg.simulator_model)
+        return cls(
+            path,
+            ego_id=cfg.ego,
+            dt=cfg.dt,
+            seed=cfg.seed,
+            ego_model=EgoModel.SUMO if ego_type else EgoModel.EXTERNAL,
+            ego_type=ego_type,
+            max_depart_wait=cfg.duration,  # an ego departing after the run would end is refused
+        )
 
     def __init__(
         self,
@@ -317,6 +384,13 @@ class SumoWorld:
             )
 
     # ------------------------------------------------------------------ lifecycle
+
+    def attachments(self) -> list[Path]:
+        """The scenario's files (``scenario.toml``, ``.sumocfg``, its inputs), else the config."""
+        sc = self.scenario
+        if sc is not None and sc.sumocfg.resolve() == self.config_path:
+            return list(sc.files)
+        return [self.config_path]
 
     @property
     def is_open(self) -> bool:

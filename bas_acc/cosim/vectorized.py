@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bas_acc.config import RunConfig, WorldKind
+from bas_acc.config import RunConfig
 from bas_acc.errors import ConfigError
 
 __all__ = ["REASONS", "BatchResult", "supports", "lead_trajectory", "simulate_batch"]
@@ -71,8 +71,8 @@ class BatchResult:
 
 def supports(cfg: RunConfig) -> str | None:
     """``None`` if :func:`simulate_batch` can run ``cfg``, else why not (one line)."""
-    if cfg.world is not WorldKind.ANALYTIC:
-        return f"world {cfg.world.value} (only analytic)"
+    if cfg.world != "analytic":
+        return f"world {cfg.world} (only analytic)"
     if cfg.controller not in ("pidb", "pid"):
         return f"controller {cfg.controller} (only pidb, pid)"
     for spec in cfg.disturbances:

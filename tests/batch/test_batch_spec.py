@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from bas_acc.batch import load_batch_spec, parse_batch_spec, run_id
-from bas_acc.config import RunConfig
+from bas_acc.config import FIELDS
 from bas_acc.cosim.run import resolve_run_config
 from bas_acc.errors import ConfigError
 
@@ -100,7 +100,7 @@ def test_points_resolving_to_one_configuration_are_one_run():
 # the run fields (not out/record, set by the batch) and the options the controllers declare
 ALLOWED = ", ".join(
     sorted(
-        {f for f in RunConfig.__dataclass_fields__ if f not in ("out", "record")}
+        {f for f in FIELDS if f not in ("out", "record")}
         | {"gains", "gamma", "barrier_mode"}
     )
 )

@@ -136,7 +136,11 @@ def test_cli_run_json_prints_one_object(tmp_path):
             "error: gains must be K1, K2 or four numbers KP,KI,KD,KB, got gains='1,2'",
         ),
         (("--initial", "10,18,20"), "error: initial state must be safe"),
-        (("--world", "moon"), "error: world must be one of analytic, sumo, highway"),
+        (
+            ("--world", "moon"),
+            "error: world must be one of analytic, highway, sumo or package.module:Class, got "
+            "world='moon'",
+        ),
         (("--scenario", "nowhere", "--world", "sumo"), "error: unknown scenario 'nowhere'"),
     ],
 )
