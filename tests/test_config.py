@@ -205,7 +205,9 @@ def test_a_run_toml_takes_the_world_and_controller_options(tmp_path):
     cfg = resolve_run_config(**load_run_toml(p))
     assert cfg.initial == (12.0, 18.0, 150.0) and cfg.option("gains") == "1,2,3,4"
     p.write_text('world = "analytic"\nego = "ego"\n')  # another world's option: taken, then refused
-    with pytest.raises(ConfigError, match=re.escape("ego applies only to world sumo, got ego='ego'")):
+    with pytest.raises(
+        ConfigError, match=re.escape("ego applies only to world sumo, got ego='ego'")
+    ):
         resolve_run_config(**load_run_toml(p))
 
 
@@ -216,7 +218,9 @@ def test_world_options_are_the_worlds_and_start_afresh_with_another_world():
     sumo = make_run_config(cfg, world="sumo")  # the analytic initial state does not follow
     assert dict(sumo.world_options) == {"scenario": "paper", "ego": "ego"} and sumo.initial is None
     assert make_run_config(cfg, lead="constant(v=10)").initial == (10.0, 18.0, 100.0)
-    with pytest.raises(ConfigError, match=re.escape("world_options must be a table, got world_options=3")):
+    with pytest.raises(
+        ConfigError, match=re.escape("world_options must be a table, got world_options=3")
+    ):
         make_run_config(world_options=3)
 
 

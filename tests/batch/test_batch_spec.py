@@ -99,10 +99,7 @@ def test_points_resolving_to_one_configuration_are_one_run():
 
 # the run fields (not out/record, set by the batch) and the options the controllers declare
 ALLOWED = ", ".join(
-    sorted(
-        {f for f in FIELDS if f not in ("out", "record")}
-        | {"gains", "gamma", "barrier_mode"}
-    )
+    sorted({f for f in FIELDS if f not in ("out", "record")} | {"gains", "gamma", "barrier_mode"})
 )
 
 

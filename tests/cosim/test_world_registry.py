@@ -10,15 +10,18 @@ run TOMLs and batch specs.
 from __future__ import annotations
 
 import importlib
+import os
 import re
+import subprocess
 import sys
+import textwrap
 import tomllib
 from pathlib import Path
 
 import pytest
 
 from bas_acc import config as config_module
-from bas_acc.config import load_run_toml, resolve_run_config
+from bas_acc.config import resolve_run_config
 from bas_acc.cosim import world as world_module
 from bas_acc.cosim.analytic import AnalyticWorld
 from bas_acc.cosim.highway import HighwayWorld
@@ -26,6 +29,7 @@ from bas_acc.cosim.sumo import SumoWorld
 from bas_acc.cosim.world import WORLDS, BaseWorld, declared_world_options, world_class
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
 
+REPO = Path(__file__).resolve().parents[2]
 BUILT_INS = {"analytic": AnalyticWorld, "sumo": SumoWorld, "highway": HighwayWorld}
 
 TRACK = '''
@@ -177,16 +181,27 @@ def test_a_registered_plugin_world_is_a_name_and_its_options_run_keys(track, tmp
         "world must be one of analytic, highway, sumo, track or package.module:Class"
     )):  # fmt: skip
         resolve_run_config(world="mars")
-    p = tmp_path / "run.toml"
-    p.write_text('world = "track"\nlead-speed = 9.0\ngains = "K1"\n')
-    cfg = resolve_run_config(**load_run_toml(p))
-    assert cfg.world_option("lead_speed") == 9.0 and cfg.option("gains") == "K1"
-    from bas_acc.batch.spec import parse_batch_spec
 
-    spec = parse_batch_spec(
+
+def test_an_installed_plugin_worlds_options_are_keys_of_run_tomls_and_batch_specs(track, tmp_path):
+    # a fresh process, as after `pip install`: the entry point is read at start
+    (tmp_path / "run.toml").write_text('world = "track"\nlead-speed = 9.0\ngains = "K1"\n')
+    (tmp_path / "spec.toml").write_text(
         '[base]\nworld = "track"\nduration = 1.0\n[axes]\nlead_speed = [5.0, 6.0]\n'
     )
-    assert sorted(r.config.world_option("lead_speed") for r in spec.runs) == [5.0, 6.0]
+    code = textwrap.dedent("""
+        from bas_acc.batch.spec import load_batch_spec
+        from bas_acc.config import load_run_toml, resolve_run_config
+        cfg = resolve_run_config(**load_run_toml("run.toml"))
+        print(cfg.world, cfg.world_option("lead_speed"), cfg.option("gains"))
+        runs = load_batch_spec("spec.toml").runs
+        print(*sorted(r.config.world_option("lead_speed") for r in runs))
+    """)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(REPO)])}
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True,
+                       text=True, timeout=120)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split("\n")[:2] == ["track 9.0 K1", "5.0 6.0"]
 
 
 def test_a_class_that_is_not_a_world_or_clashes_with_a_run_field_is_refused(track):
