@@ -1,49 +1,56 @@
 """The reader: the only place that parses a run's MCAP file.
 
-One streaming pass over the records with mcap's ``StreamReader`` (the reader
-``make_reader`` uses for non-seekable or summary-less files) collects the
-metadata, the attachments and every message in file order, chunk by chunk, so
-memory stays bounded by the arrays themselves. JSON messages are decoded with
-orjson into growing typed arrays per field (8 bytes a number, no dict per
-message kept); the columns come from each channel's JSON Schema. A file whose
-writer was killed has no summary section: it is read up to its last complete
-chunk, flagged ``truncated`` and explained in ``warnings``.
+One pass over the records (:class:`bas_acc.log.scan.RecordScanner`, which
+checks every CRC and tells a file cut short by a killed writer from a damaged
+one) collects the metadata, the attachments and every message in file order,
+chunk by chunk. JSON messages are decoded with orjson into per-field columns
+typed by the channel's JSON Schema; the values are type-checked as they are
+turned into arrays, so a string where a number is declared is a
+:class:`LogError` naming the topic and the field. A contract topic (the
+:data:`bas_acc.log.topics.TOPICS` table) must carry that table's fields with
+its types, its ``t`` must match the log time and grow, and one channel serves
+each topic. A truncated file is read up to its last complete record, flagged
+``truncated`` and explained in ``warnings``; a corrupt one raises
+:class:`~bas_acc.log.scan.CorruptLogError`.
 """
 
 from __future__ import annotations
 
-import math
 import os
-import struct
+import stat
 from array import array
-from collections.abc import Callable
 from dataclasses import dataclass, field
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import orjson
-from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, Metadata, Schema
 from numpy.typing import NDArray
 
 from bas_acc.errors import LogError
+from bas_acc.log.scan import MCAP_MAGIC, CorruptLogError, RecordScanner
 from bas_acc.log.topics import EVENT_KINDS, RUN_METADATA, SCENE_TOPIC, TOPICS
 
-__all__ = ["Log", "read_log", "MCAP_MAGIC"]
+__all__ = ["Log", "read_log", "MCAP_MAGIC", "CorruptLogError", "STEP_TOPICS"]
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+# contract topics with one message per control step: their t grows strictly
+STEP_TOPICS = frozenset(TOPICS) - {"/events"}
+_T_TOLERANCE_NS = 1000  # [ns] how far a message's t may be from its log time
+_FLUSH = 4096  # messages kept as Python rows before they become arrays
 
-try:  # zstandard is what mcap decompresses chunks with; its error is not a McapError
-    from zstandard import ZstdError as _ZstdError
-except ImportError:  # pragma: no cover - mcap depends on zstandard
-    _ZstdError = McapError  # type: ignore[assignment,misc]
-
-# What a damaged or cut-off file raises while its records are being read.
-_READ_ERRORS = (McapError, EOFError, struct.error, ValueError, _ZstdError)
-
-_NAN = math.nan
+_NONE = type(None)
+# Python types orjson yields for each JSON Schema type
+_ALLOWED: dict[str, frozenset[type]] = {
+    "number": frozenset({float, int}),
+    "boolean": frozenset({bool}),
+    "string": frozenset({str}),
+    "object": frozenset({dict}),
+    "array": frozenset({list}),
+}
+_JSON_NAME = {float: "number", int: "number", bool: "boolean", str: "string", dict: "object"}
+_JSON_NAME.update({list: "array", _NONE: "null"})
 
 
 @dataclass
@@ -55,8 +62,9 @@ class Log:
     strings and objects as object arrays). ``counts`` has every channel in the
     file and every contract topic (0 if none), ``/scene`` included.
     ``run_config`` is the resolved configuration from the ``run`` metadata
-    record (None if absent). ``duration_s`` is the last log
-    time [s] since the run start.
+    record (None if absent). ``duration_s`` is the last log time [s] since the
+    run start. ``truncated`` is True for a file cut short (its writer was
+    killed), and ``truncation`` says where.
     """
 
     path: Path
@@ -69,6 +77,7 @@ class Log:
     truncated: bool = False
     warnings: list[str] = field(default_factory=list)
     duration_s: float = 0.0
+    truncation: str = ""
 
     def topic(self, name: str) -> dict[str, NDArray[Any]]:
         """Return the arrays of topic ``name``; raise :class:`LogError` if it has no messages."""
@@ -78,243 +87,418 @@ class Log:
             raise LogError(f"{self.path.name} has no {name} messages") from None
 
 
+@dataclass(frozen=True)
+class _Field:
+    name: str
+    kind: str  # number, boolean, string, object, array, or any (not checked)
+    nullable: bool
+    required: bool
+
+
 class _Columns:
-    """Growing per-field arrays for one JSON channel, typed from its JSON Schema."""
+    """The messages of one JSON channel: rows of values, then typed, checked arrays."""
 
-    __slots__ = ("t", "numbers", "booleans", "objects", "_num", "_bool", "_obj", "_strings")
+    __slots__ = ("label", "topic", "fields", "contract", "rows", "ns", "parts", "_get", "_strings")
 
-    def __init__(self, fields: list[tuple[str, str]]) -> None:
-        self.t = array("d")
-        self.numbers = {n: array("d") for n, kind in fields if kind == "number" and n != "t"}
-        self.booleans = {n: array("b") for n, kind in fields if kind == "boolean"}
-        self.objects: dict[str, list[Any]] = {
-            n: [] for n, kind in fields if kind not in ("number", "boolean") and n != "t"
-        }
-        self._num = [(n, a.append) for n, a in self.numbers.items()]
-        self._bool = [(n, a.append) for n, a in self.booleans.items()]
-        self._obj = [(n, a.append) for n, a in self.objects.items()]
+    def __init__(self, file: str, topic: str, fields: list[_Field], contract: bool) -> None:
+        self.label = f"{file}: {topic}"
+        self.topic = topic
+        self.fields = fields
+        self.contract = contract
+        self.rows: list[tuple[Any, ...]] = []
+        self.ns = array("q")
+        self.parts: list[list[NDArray[Any]]] = [[] for _ in fields]
         self._strings: dict[str, str] = {}  # one str object per distinct value (lead ids)
+        required = [f.name for f in fields if f.required]
+        optional = [f.name for f in fields if not f.required]
+        if optional or not required:
+            req = itemgetter(*required) if required else None
+            n_req = len(required)
+
+            def get(d: dict[str, Any]) -> tuple[Any, ...]:
+                head = () if req is None else (req(d) if n_req > 1 else (req(d),))
+                return head + tuple(map(d.get, optional))
+
+            order = required + optional
+            self.fields = [next(f for f in fields if f.name == n) for n in order]
+            self.parts = [[] for _ in self.fields]
+            self._get = get
+        elif len(required) == 1:
+            one = itemgetter(required[0])
+            self._get = lambda d: (one(d),)
+        else:
+            self._get = itemgetter(*required)
 
     def add(self, data: bytes, log_time: int) -> None:
-        get = orjson.loads(data).get
-        t = get("t")
-        self.t.append(log_time * 1e-9 if t is None else t)
-        for name, append in self._num:
-            v = get(name)
-            append(_NAN if v is None else v)
-        for name, append in self._bool:
-            append(1 if get(name) else 0)
-        for name, append in self._obj:
-            v = get(name)
-            if type(v) is str:
-                v = self._strings.setdefault(v, v)
-            append(v)
+        self.rows.append(self._get(orjson.loads(data)))
+        self.ns.append(log_time)
+        if len(self.rows) >= _FLUSH:
+            self.flush()
+
+    def __len__(self) -> int:
+        return len(self.ns)
+
+    def flush(self) -> None:
+        """Turn the pending rows into one typed array per field, checking every value's type."""
+        if not self.rows:
+            return
+        rows, self.rows = self.rows, []
+        first = len(self.ns) - len(rows)
+        for i, (spec, values) in enumerate(zip(self.fields, zip(*rows, strict=True), strict=True)):
+            kind = spec.kind
+            if kind != "any":
+                allowed = _ALLOWED[kind]
+                if spec.nullable:  # JSON null: NaN in a number column, else None
+                    allowed = allowed | {_NONE}
+                if not set(map(type, values)) <= allowed:
+                    k = next(j for j, v in enumerate(values) if type(v) not in allowed)
+                    raise self._type_error(spec, values[k], self.ns[first + k])
+            if kind == "number":
+                column = np.array(values, dtype=np.float64)
+            elif kind == "boolean" and not spec.nullable:
+                column = np.array(values, dtype=np.bool_)
+            else:
+                if kind == "string":
+                    values = tuple(map(self._strings.setdefault, values, values))
+                column = np.fromiter(values, dtype=object, count=len(values))
+            self.parts[i].append(column)
+
+    def _type_error(self, spec: _Field, value: Any, log_time: int) -> LogError:
+        got = _JSON_NAME.get(type(value), type(value).__name__)
+        shown = orjson.dumps(value).decode()
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        return LogError(
+            f"{self.label} field {spec.name!r} is {got} {shown} at log time "
+            f"{log_time / 1e9:.3f} s, the schema declares {spec.kind}"
+            + (" or null" if spec.nullable else "")
+        )
 
     def arrays(self) -> dict[str, NDArray[Any]]:
-        out: dict[str, NDArray[Any]] = {"t": np.frombuffer(self.t, dtype=np.float64)}
-        for name, a in self.numbers.items():
-            out[name] = np.frombuffer(a, dtype=np.float64)
-        for name, b in self.booleans.items():
-            out[name] = np.frombuffer(b, dtype=np.int8).view(np.bool_)
-        for name, values in self.objects.items():
-            column = np.empty(len(values), dtype=object)
-            column[:] = values
-            out[name] = column
-        return out
+        self.flush()
+        out: dict[str, NDArray[Any]] = {}
+        for spec, parts in zip(self.fields, self.parts, strict=True):
+            out[spec.name] = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        ns = np.frombuffer(self.ns, dtype=np.int64)
+        t = out.get("t")
+        if t is None or t.dtype != np.float64:
+            out["t"] = ns * 1e-9
+        elif not self.contract:
+            missing = np.isnan(t)
+            if missing.any():
+                out["t"] = np.where(missing, ns * 1e-9, t)
+        if self.contract:
+            self._check_time(out["t"], ns)
+        return {"t": out.pop("t"), **out}
+
+    def _check_time(self, t: NDArray[np.float64], ns: NDArray[np.int64]) -> None:
+        off = np.abs(t * 1e9 - ns) > _T_TOLERANCE_NS
+        if off.any():
+            k = int(np.argmax(off))
+            raise LogError(
+                f"{self.label} field 't' is {t[k]!r} s at log time {ns[k] / 1e9:.3f} s; "
+                "the contract says t is the log time"
+            )
+        step = np.diff(ns)
+        back = step <= 0 if self.topic in STEP_TOPICS else step < 0
+        if back.any():
+            k = int(np.argmax(back))
+            raise LogError(
+                f"{self.label} goes back in time: t={ns[k] / 1e9:.3f} s, then "
+                f"t={ns[k + 1] / 1e9:.3f} s (message {k + 2})"
+            )
 
 
-def _schema_fields(schema: Schema | None) -> list[tuple[str, str]] | None:
-    """(name, JSON type) of a JSON Schema's properties, or None if it has none usable."""
+class _Count:
+    """Counts the messages of a channel that is not decoded (``/scene``, other encodings)."""
+
+    __slots__ = ("n",)
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def add(self, data: bytes, log_time: int) -> None:
+        self.n += 1
+
+    def __len__(self) -> int:
+        return self.n
+
+
+def _schema_fields(topic: str, schema: Schema | None) -> list[_Field] | None:
+    """The fields a channel's JSON Schema declares; None without a usable one."""
     if schema is None or schema.encoding != "jsonschema" or not schema.data:
         return None
     try:
-        properties = orjson.loads(schema.data).get("properties")
-    except (orjson.JSONDecodeError, AttributeError):
+        doc = orjson.loads(schema.data)
+    except orjson.JSONDecodeError:
         return None
+    properties = doc.get("properties") if isinstance(doc, dict) else None
     if not isinstance(properties, dict):
         return None
+    required = doc.get("required")
+    required = set(required) if isinstance(required, list) else set()
     fields = []
     for name, prop in properties.items():
         kind = prop.get("type") if isinstance(prop, dict) else None
-        if isinstance(kind, list):
-            kind = next((k for k in kind if k != "null"), None)
-        fields.append((name, "number" if kind == "integer" else str(kind)))
+        kinds = kind if isinstance(kind, list) else [kind]
+        nullable = "null" in kinds
+        kinds = ["number" if k == "integer" else k for k in kinds if k != "null"]
+        base = kinds[0] if len(kinds) == 1 and kinds[0] in _ALLOWED else "any"
+        # a number may always be null: writers put null for NaN and infinities
+        fields.append(_Field(str(name), base, nullable or base == "number", name in required))
     return fields
 
 
-def _fields_from_message(data: bytes) -> list[tuple[str, str]]:
-    """Column types guessed from a first message, for JSON channels without a schema."""
+def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> list[_Field]:
+    """The fields of a contract topic's channel: the contract's, checked against its schema."""
+    topic = TOPICS[channel.topic]
+    if channel.message_encoding != "json":
+        raise LogError(
+            f"{path.name}: {channel.topic} has message encoding "
+            f"{channel.message_encoding!r}, the bas_acc contract says json"
+        )
+    declared = _schema_fields(channel.topic, schema)
+    if declared is None:
+        raise LogError(f"{path.name}: {channel.topic} has no JSON Schema with properties")
+    by_name = {f.name: f for f in declared}
     fields = []
-    for name, v in orjson.loads(data).items():
-        if isinstance(v, bool):
-            fields.append((name, "boolean"))
-        elif isinstance(v, (int, float)) or v is None:
-            fields.append((name, "number"))
-        else:
-            fields.append((name, "object"))
+    for f in topic.fields:
+        d = by_name.pop(f.name, None)
+        if d is None:
+            raise LogError(
+                f"{path.name}: {channel.topic} schema has no field {f.name!r} "
+                f"(the contract says {f.type})"
+            )
+        if d.kind != f.type:
+            raise LogError(
+                f"{path.name}: {channel.topic} schema declares {f.name!r} as {d.kind}, "
+                f"the contract says {f.type}"
+            )
+        # null is NaN in a number field (bas_acc writes null for a non-finite value), but t
+        # is always a number
+        nullable = f.nullable or (f.type == "number" and f.name != "t")
+        fields.append(_Field(f.name, f.type, nullable, True))
+    # fields beyond the contract are read as their schema declares them
+    fields.extend(_Field(d.name, d.kind, d.nullable, False) for d in by_name.values())
+    return fields
+
+
+def _fields_from_message(data: bytes) -> list[_Field]:
+    """Column types guessed from a first message, for JSON channels without a schema."""
+    body = orjson.loads(data)
+    if not isinstance(body, dict):
+        raise TypeError(f"a JSON {_JSON_NAME.get(type(body), 'value')}, not an object")
+    fields = []
+    for name, v in body.items():
+        kind = _JSON_NAME.get(type(v), "any")
+        fields.append(_Field(name, "any" if kind == "null" else kind, True, False))
     return fields
 
 
 def _check_file(path: Path) -> None:
-    """Raise a one-line :class:`LogError` unless ``path`` starts like an MCAP file."""
-    if not path.exists():
-        raise LogError(f"{path}: no such file")
-    if path.is_dir():
+    """Raise a one-line :class:`LogError` unless ``path`` is a file that starts like MCAP."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise LogError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
         raise LogError(f"{path}: is a directory, not an MCAP file")
-    with path.open("rb") as f:
-        head = f.read(len(MCAP_MAGIC))
+    if not stat.S_ISREG(st.st_mode):
+        raise LogError(f"{path}: not a regular file (a pipe or a device?), not an MCAP file")
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(MCAP_MAGIC))
+    except OSError as exc:
+        raise LogError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if not head:
         raise LogError(f"{path}: file is empty")
     if head != MCAP_MAGIC:
         raise LogError(f"{path}: not an MCAP file (bad magic bytes)")
 
 
+class _Reading:
+    """What one read collects: channels, schemas, the column builders, metadata."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.by_topic: dict[str, int] = {}
+        self.sinks: dict[int, _Columns | _Count] = {}
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.attachments: dict[str, bytes] = {}
+
+    def schema(self, record: Schema) -> None:
+        old = self.schemas.get(record.id)
+        if old is None:
+            self.schemas[record.id] = record
+        elif (old.name, old.encoding, old.data) != (record.name, record.encoding, record.data):
+            raise LogError(f"{self.path.name}: schema id {record.id} is defined twice, differently")
+
+    def channel(self, record: Channel) -> None:
+        name = self.path.name
+        old = self.channels.get(record.id)
+        if old is not None:
+            if (old.topic, old.message_encoding, old.schema_id, old.metadata) != (
+                record.topic,
+                record.message_encoding,
+                record.schema_id,
+                record.metadata,
+            ):
+                raise LogError(
+                    f"{name}: channel id {record.id} is defined twice, differently "
+                    f"({old.topic!r}, then {record.topic!r})"
+                )
+            return
+        if record.topic in self.by_topic:
+            raise LogError(
+                f"{name}: two channels on {record.topic} (ids {self.by_topic[record.topic]} "
+                f"and {record.id}); bas_acc reads one channel per topic"
+            )
+        if record.schema_id and record.schema_id not in self.schemas:
+            raise LogError(
+                f"{name}: channel {record.topic} refers to schema id {record.schema_id}, "
+                "which is not defined before it"
+            )
+        self.channels[record.id] = record
+        self.by_topic[record.topic] = record.id
+        schema = self.schemas.get(record.schema_id)
+        if record.topic in TOPICS:
+            fields = _contract_fields(self.path, record, schema)
+            self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, True)
+        elif record.message_encoding != "json":
+            self.sinks[record.id] = _Count()
+        else:
+            fields = _schema_fields(record.topic, schema)
+            if fields is not None:
+                self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, False)
+
+    def first_message(self, cid: int, data: bytes) -> _Columns | _Count:
+        """The sink of a schemaless JSON channel, typed from its first message."""
+        channel = self.channels.get(cid)
+        if channel is None:
+            raise LogError(f"{self.path.name}: message on channel {cid} before its channel record")
+        try:
+            fields = _fields_from_message(data)
+        except (orjson.JSONDecodeError, TypeError) as exc:
+            raise LogError(
+                f"{self.path.name}: {channel.topic} message is not a JSON object ({exc})"
+            ) from None
+        sink = self.sinks[cid] = _Columns(self.path.name, channel.topic, fields, False)
+        return sink
+
+    def bad_message(self, cid: int, data: bytes, log_time: int, exc: Exception) -> LogError:
+        """A one-line error for a message that does not decode as its channel declares."""
+        sink = self.sinks[cid]
+        topic = self.channels[cid].topic
+        at = f"at log time {log_time / 1e9:.3f} s"
+        try:
+            body = orjson.loads(data)
+        except orjson.JSONDecodeError as err:
+            return LogError(f"{self.path.name}: {topic} message {at} is not valid JSON ({err})")
+        if not isinstance(body, dict):
+            got = _JSON_NAME.get(type(body), type(body).__name__)
+            return LogError(
+                f"{self.path.name}: {topic} message {at} is a JSON {got}, not an object"
+            )
+        if isinstance(sink, _Columns):
+            for f in sink.fields:
+                if f.required and f.name not in body:
+                    return LogError(
+                        f"{self.path.name}: {topic} message {at} has no field {f.name!r}"
+                    )
+        return LogError(f"{self.path.name}: {topic} message {at} does not decode ({exc})")
+
+
 def read_log(path: str | os.PathLike[str]) -> Log:
     """Read the MCAP log at ``path`` into per-topic arrays (see :class:`Log`).
 
     Raises :class:`LogError` for a missing path, an empty file, a file that is
-    not MCAP, or messages that do not decode as JSON objects. A file without
-    summary section (its writer was killed) is read up to its last complete
-    chunk, with ``truncated=True`` and a one-line warning.
+    not MCAP, a contract topic whose schema or messages break the contract, or
+    messages that do not decode as their schema declares, and
+    :class:`~bas_acc.log.scan.CorruptLogError` (a :class:`LogError`) for damaged
+    bytes. A file cut short (its writer was killed) is read up to its last
+    complete record, with ``truncated=True`` and a one-line warning.
     """
     path = Path(path)
     _check_file(path)
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    columns: dict[int, _Columns] = {}
-    adders: dict[int, Callable[[bytes, int], None] | None] = {}
-    counts: dict[int, int] = {}
-    metadata: dict[str, dict[str, str]] = {}
-    attachments: dict[str, bytes] = {}
-    last_ns = 0
-    complete = False
-    failure = ""
-    in_data = True
-    with path.open("rb") as f:
-        records = iter(StreamReader(f, validate_crcs=True).records)
-        while True:
+    reading = _Reading(path)
+    sinks = reading.sinks
+    scanner = RecordScanner(path)
+    for item in scanner:
+        if type(item) is tuple:
+            cid, log_time, data = item
+            sink = sinks.get(cid)
+            if sink is None:
+                sink = reading.first_message(cid, data)
             try:
-                record = next(records)
-            except StopIteration:
-                break
-            except _READ_ERRORS as exc:
-                failure = f"{type(exc).__name__}: {exc}".splitlines()[0]
-                break
-            kind = type(record)
-            if kind is Message:
-                cid = record.channel_id
-                add = adders.get(cid)
-                if add is None and cid not in adders:
-                    add = _adder_for(path, cid, channels, schemas, columns, record.data)
-                    adders[cid] = add
-                if add is not None:
-                    try:
-                        add(record.data, record.log_time)
-                    except (orjson.JSONDecodeError, AttributeError, TypeError) as exc:
-                        topic = channels[cid].topic if cid in channels else f"channel {cid}"
-                        raise LogError(
-                            f"{path.name}: {topic} message at log time {record.log_time} ns "
-                            f"is not a valid JSON object of its schema ({exc})"
-                        ) from None
-                counts[cid] = counts.get(cid, 0) + 1
-                if record.log_time > last_ns:
-                    last_ns = record.log_time
-            elif not in_data:
-                if kind is Footer:
-                    complete = True
-            elif kind is Channel:
-                channels.setdefault(record.id, record)
-                counts.setdefault(record.id, 0)
-            elif kind is Schema:
-                schemas.setdefault(record.id, record)
-            elif kind is Metadata:
-                metadata[record.name] = dict(record.metadata)
-            elif kind is Attachment:
-                attachments[record.name] = record.data
-            elif kind is DataEnd:
-                in_data = False
-    return _assemble(
-        path, channels, columns, counts, metadata, attachments, last_ns, complete, failure
-    )
+                sink.add(data, log_time)
+            except (orjson.JSONDecodeError, KeyError, TypeError, AttributeError) as exc:
+                raise reading.bad_message(cid, data, log_time, exc) from None
+            continue
+        kind = type(item)
+        if kind is Channel:
+            reading.channel(item)
+        elif kind is Schema:
+            reading.schema(item)
+        elif kind is Metadata:
+            if item.name == RUN_METADATA and RUN_METADATA in reading.metadata:
+                raise LogError(f"{path.name}: two {RUN_METADATA!r} metadata records")
+            reading.metadata[item.name] = dict(item.metadata)
+        elif kind is Attachment:
+            reading.attachments[item.name] = item.data
+    return _assemble(reading, scanner)
 
 
-def _adder_for(
-    path: Path,
-    cid: int,
-    channels: dict[int, Channel],
-    schemas: dict[int, Schema],
-    columns: dict[int, _Columns],
-    first: bytes,
-) -> Callable[[bytes, int], None] | None:
-    """The column builder's ``add`` for a JSON channel; None for other encodings (/scene)."""
-    channel = channels.get(cid)
-    if channel is None:
-        raise LogError(f"{path.name}: message on channel {cid} before its channel record")
-    if channel.message_encoding != "json":
-        return None
-    fields = _schema_fields(schemas.get(channel.schema_id))
-    if fields is None:
-        try:
-            fields = _fields_from_message(first)
-        except (orjson.JSONDecodeError, AttributeError) as exc:
-            raise LogError(
-                f"{path.name}: {channel.topic} message is not a JSON object ({exc})"
-            ) from None
-    columns[cid] = _Columns(fields)
-    return columns[cid].add
-
-
-def _assemble(
-    path: Path,
-    channels: dict[int, Channel],
-    columns: dict[int, _Columns],
-    counts: dict[int, int],
-    metadata: dict[str, dict[str, str]],
-    attachments: dict[str, bytes],
-    last_ns: int,
-    complete: bool,
-    failure: str,
-) -> Log:
+def _assemble(reading: _Reading, scanner: RecordScanner) -> Log:
+    path = reading.path
     topics: dict[str, dict[str, NDArray[Any]]] = {}
-    topic_counts: dict[str, int] = dict.fromkeys((*TOPICS, SCENE_TOPIC), 0)
-    for cid, channel in channels.items():
-        topic_counts[channel.topic] = topic_counts.get(channel.topic, 0) + counts.get(cid, 0)
-        if cid in columns and counts.get(cid, 0) > 0:
-            topics[channel.topic] = columns[cid].arrays()
+    counts: dict[str, int] = dict.fromkeys((*TOPICS, SCENE_TOPIC), 0)
+    for cid, channel in reading.channels.items():
+        sink = reading.sinks.get(cid)
+        n = len(sink) if sink is not None else 0
+        counts[channel.topic] = n
+        if isinstance(sink, _Columns) and n > 0:
+            topics[channel.topic] = sink.arrays()
     events: list[dict[str, Any]] = []
     ev = topics.get("/events")
-    if ev is not None and "kind" in ev:
-        details = ev.get("detail", np.full(len(ev["t"]), None, dtype=object))
+    if ev is not None:
         events = [
-            {"t": float(t), "kind": k, "detail": d if isinstance(d, dict) else {}}
-            for t, k, d in zip(ev["t"], ev["kind"], details, strict=True)
+            {"t": float(t), "kind": k, "detail": d}
+            for t, k, d in zip(ev["t"], ev["kind"], ev["detail"], strict=True)
         ]
     warnings: list[str] = []
-    if not complete:
-        why = f" ({failure})" if failure else ""
+    last_ns = scanner.last_ns
+    if scanner.truncated:
         warnings.append(
             f"{path.name}: truncated log without summary section (writer killed?); "
-            f"read up to t={last_ns / 1e9:.3f} s, the last complete chunk{why}"
+            f"read up to t={last_ns / 1e9:.3f} s, the last complete record "
+            f"({scanner.truncation})"
         )
     unknown = sorted({e["kind"] for e in events} - EVENT_KINDS)
     if unknown:
         warnings.append(f"{path.name}: unknown event kinds {unknown}")
     run_config = None
-    run = metadata.get(RUN_METADATA)
+    run = reading.metadata.get(RUN_METADATA)
     if run is not None and "config" in run:
         try:
             run_config = orjson.loads(run["config"])
         except orjson.JSONDecodeError:
             warnings.append(f"{path.name}: run metadata 'config' is not valid JSON")
+        if run_config is not None and not isinstance(run_config, dict):
+            warnings.append(f"{path.name}: run metadata 'config' is not a JSON object")
+            run_config = None
     return Log(
         path=path,
         run_config=run_config,
-        metadata=metadata,
+        metadata=reading.metadata,
         topics=topics,
-        counts=topic_counts,
+        counts=counts,
         events=events,
-        attachments=attachments,
-        truncated=not complete,
+        attachments=reading.attachments,
+        truncated=scanner.truncated,
         warnings=warnings,
         duration_s=last_ns / 1e9,
+        truncation=scanner.truncation,
     )

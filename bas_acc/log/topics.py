@@ -20,6 +20,8 @@ __all__ = [
     "TOPICS",
     "SCENE_TOPIC",
     "EVENT_KINDS",
+    "JUDGEABLE_END_REASONS",
+    "UNJUDGEABLE_END_REASONS",
     "RUN_METADATA",
     "json_schema",
 ]
@@ -28,6 +30,13 @@ RUN_METADATA = "run"  # name of the metadata record holding the resolved configu
 SCENE_TOPIC = "/scene"  # foxglove.SceneUpdate (protobuf)
 
 EVENT_KINDS = frozenset({"violation", "collision", "lead_changed", "end", "error", "warning"})
+
+# ``detail.reason`` of the ``end`` event. A run that ended for one of the first reasons ran
+# as configured and can be judged; one that ended for one of the second cannot.
+JUDGEABLE_END_REASONS = frozenset(
+    {"duration", "collision", "ego_arrived", "lead_arrived", "barrier_state_diverged"}
+)
+UNJUDGEABLE_END_REASONS = frozenset({"non_finite_state", "interrupted", "error"})
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,5 @@
 """A run killed with SIGKILL leaves a file readable up to its last complete chunk."""
 
-
 import numpy as np
 import pytest
 from killed_writer import kill, start_child
