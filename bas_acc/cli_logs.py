@@ -2,12 +2,16 @@
 
 Plain functions with typer annotations, registered on the app in
 :mod:`bas_acc.cli` (``app.command("inspect")(inspect_cmd)``). Like every
-command, bad input prints one line on stderr and exits 2; ``check`` exits 1
-when a log violates the headway. Heavy imports happen inside the commands.
+command, bad input prints one line on stderr and exits 2; ``check`` exits 0
+only for logs it can certify, 1 when a log violates the headway, 2 when a log
+cannot be read or judged. A log is untrusted input: an unexpected exception
+while reading or judging one is also one line and exit 2, never a traceback.
+Heavy imports happen inside the commands.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Callable
@@ -17,7 +21,7 @@ from typing import Annotated, Any
 import typer
 
 from bas_acc.cli_common import one_line_errors, print_json
-from bas_acc.errors import BasAccError, ConfigError
+from bas_acc.errors import BasAccError, LogError
 
 __all__ = ["inspect_cmd", "check_cmd", "plot_cmd", "export_cmd", "LOG_COMMANDS"]
 
@@ -27,16 +31,51 @@ def _warn(log: Any) -> None:
         typer.echo(f"warning: {w}", err=True)
 
 
-def _check_options(tau: float | None, min_gap: float | None, grace: float) -> None:
-    if tau is not None and not tau > 0:
-        raise ConfigError(f"tau must be > 0 s, got tau={tau!r}")
-    if min_gap is not None and not min_gap >= 0:
-        raise ConfigError(f"min_gap must be >= 0 m, got min_gap={min_gap!r}")
-    if not grace >= 0:
-        raise ConfigError(f"grace must be >= 0 s, got grace={grace!r}")
+def _untrusted(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn an unexpected exception into a one-line :class:`LogError` (exit 2, no traceback)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except (BasAccError, KeyboardInterrupt, typer.Exit):
+            raise
+        except Exception as exc:  # noqa: BLE001 - a log is untrusted input
+            raise LogError(_unexpected(exc)) from exc
+
+    return wrapper
+
+
+def _unexpected(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return (
+        f"unexpected {type(exc).__name__} ({text}); please report it"
+        if text
+        else (f"unexpected {type(exc).__name__}; please report it")
+    )
+
+
+def _read(path: Path) -> Any:
+    from bas_acc.log import read_log
+
+    log = read_log(path)
+    _warn(log)
+    return log
+
+
+def _verdict(log: Any, tau: float | None) -> dict[str, Any]:
+    """``verdict`` and ``unjudgeable_reasons`` of ``check`` for ``inspect``."""
+    from bas_acc.analysis import check_headway
+
+    try:
+        result = check_headway(log, tau)
+    except LogError as exc:
+        return {"verdict": "unjudged", "unjudgeable_reasons": [str(exc)]}
+    return {"verdict": result.verdict, "unjudgeable_reasons": list(result.unjudged)}
 
 
 @one_line_errors
+@_untrusted
 def inspect_cmd(
     path: Annotated[Path, typer.Argument(help="an MCAP log", show_default=False)],
     tau: Annotated[
@@ -46,12 +85,12 @@ def inspect_cmd(
 ) -> None:
     """Summarize one log: headway, violations, collisions, barrier state, configuration."""
     from bas_acc.analysis import summarize
-    from bas_acc.log import read_log
+    from bas_acc.analysis.headway import check_options
 
-    _check_options(tau, None, 0.0)
-    log = read_log(path)
-    _warn(log)
+    check_options(tau)
+    log = _read(path)
     summary = summarize(log, tau_d=tau)
+    summary.update(_verdict(log, tau))
     summary["path"] = str(path)
     summary["warnings"] = list(log.warnings)
     if as_json:
@@ -64,6 +103,13 @@ def inspect_cmd(
 
     _summary_table(summary, f"{path.name} (τ = {summary['tau_d_s']:g} s)")
     console = Console()
+    verdict = Table(title="check", show_header=False)
+    verdict.add_column("key")
+    verdict.add_column("value")
+    verdict.add_row("verdict", summary["verdict"].upper())
+    for reason in summary["unjudgeable_reasons"]:
+        verdict.add_row("unjudgeable", reason)
+    console.print(verdict)
     topics = Table(title="topics", show_header=True)
     topics.add_column("topic")
     topics.add_column("messages", justify="right")
@@ -100,35 +146,53 @@ def check_cmd(
         Path | None, typer.Option(help="write a JUnit XML report, one testcase per log")
     ] = None,
 ) -> None:
-    """Check logs for headway violations: exit 0 none, 1 a violation, 2 bad input."""
-    from bas_acc.analysis import BadLog, check_headway, write_junit
-    from bas_acc.log import read_log
+    """Check logs for headway violations: exit 0 all certified, 1 a violation, 2 bad or unjudged."""
+    from bas_acc.analysis import write_junit
+    from bas_acc.analysis.headway import check_options
+    from bas_acc.outputs import output_file
 
-    _check_options(tau, min_gap, grace)
+    check_options(tau, min_gap, grace)
+    if junit is not None:
+        output_file(junit, "junit", inputs=paths)
     results: list[tuple[Any, float]] = []
     code = 0
     for path in paths:
         t0 = time.perf_counter()
-        try:
-            log = read_log(path)
-            _warn(log)
-            result: Any = check_headway(log, tau, min_gap=min_gap, grace=grace)
-        except BasAccError as exc:
-            message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            typer.echo(f"error: {message}", err=True)
-            result = BadLog(str(path), message)
-            code = 2
-        else:
-            typer.echo(result.line())
-            if not result.passed and code == 0:
-                code = 1
+        result, log_code = _check_one(path, tau, min_gap, grace)
+        code = max(code, log_code)
         results.append((result, time.perf_counter() - t0))
     if junit is not None:
         write_junit(results, junit)
     raise typer.Exit(code)
 
 
+def _check_one(
+    path: Path, tau: float | None, min_gap: float | None, grace: float
+) -> tuple[Any, int]:
+    """Read and judge one log, print its line; return the result and its exit code (0, 1, 2).
+
+    The line goes to stdout (``PASS``, ``FAIL``, ``UNJUDGED``), or ``error: …`` to
+    stderr for a log that cannot be read (missing, not MCAP, corrupt, foreign).
+    """
+    from bas_acc.analysis import BadLog, check_headway
+
+    try:
+        log = _read(path)
+        result: Any = _untrusted(check_headway)(log, tau, min_gap=min_gap, grace=grace)
+    except BasAccError as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        typer.echo(f"error: {message}", err=True)
+        return BadLog(str(path), message), 2
+    except Exception as exc:  # noqa: BLE001 - a log is untrusted input
+        message = f"{path}: {_unexpected(exc)}"
+        typer.echo(f"error: {message}", err=True)
+        return BadLog(str(path), message), 2
+    typer.echo(result.line())
+    return result, {"pass": 0, "fail": 1, "unjudged": 2}[result.verdict]
+
+
 @one_line_errors
+@_untrusted
 def plot_cmd(
     paths: Annotated[list[Path], typer.Argument(help="MCAP logs, overlaid", show_default=False)],
     out: Annotated[Path, typer.Option("-o", "--out", help="picture (.png, .pdf, .svg)")],
@@ -138,19 +202,18 @@ def plot_cmd(
 ) -> None:
     """Plot speeds, gap, h and z, and acceleration of one or more runs."""
     from bas_acc.analysis import plot_logs
-    from bas_acc.log import read_log
+    from bas_acc.analysis.headway import check_options
+    from bas_acc.analysis.plot import check_plot_path
 
-    _check_options(tau, None, 0.0)
-    logs = []
-    for path in paths:
-        log = read_log(path)
-        _warn(log)
-        logs.append(log)
+    check_options(tau)
+    check_plot_path(out, paths)
+    logs = [_read(path) for path in paths]
     plot_logs(logs, out, tau_d=tau)
     typer.echo(str(out))
 
 
 @one_line_errors
+@_untrusted
 def export_cmd(
     path: Annotated[Path, typer.Argument(help="an MCAP log", show_default=False)],
     out: Annotated[Path, typer.Option("-o", "--out", help="table file; events go next to it")],
@@ -160,10 +223,10 @@ def export_cmd(
 ) -> None:
     """Export a log as a table, one row per control step, plus its events table."""
     from bas_acc.analysis import export_log
-    from bas_acc.log import read_log
+    from bas_acc.analysis.export import export_paths
 
-    log = read_log(path)
-    _warn(log)
+    export_paths(out, format, inputs=[path])
+    log = _read(path)
     table, events = export_log(log, out, format)
     typer.echo(str(table))
     typer.echo(str(events))

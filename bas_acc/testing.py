@@ -34,13 +34,18 @@ def assert_no_headway_violation(
     *,
     min_gap: float | None = None,
 ) -> None:
-    """Raise :class:`AssertionError` if the log has a headway violation ``h = D − τ·v_f ≤ 0``.
+    """Raise :class:`AssertionError` unless ``bas-acc check`` would certify the log.
 
+    That is, it has no headway violation ``h = D − τ·v_f ≤ 0`` and it can be
+    judged: complete, ran its configured duration or ended for a stated
+    reason, finite h at every gap step (see :mod:`bas_acc.analysis.judgeable`).
     ``path_or_log`` is an MCAP path or a :class:`bas_acc.log.Log`. ``tau`` [s]
     defaults to the run's own τ_d (1.8 s if the log has no configuration);
     ``grace`` [s] and ``min_gap`` [m] are those of ``bas-acc check``. The
     message says when, for how long and how deep: ``headway violated at
-    t=12.34 s for 2.10 s, min h=-3.21 m (D=…, v=… at t=…, tau=1.8 s) in pid.mcap``.
+    t=12.34 s for 2.10 s, min h=-3.21 m (D=…, v=… at t=…, tau=1.8 s) in pid.mcap``,
+    or why the log cannot be certified: ``cannot certify pid.mcap: truncated at …``.
+    A log that cannot be read raises :class:`bas_acc.errors.LogError`.
     """
     if isinstance(path_or_log, (str, os.PathLike)):
         from bas_acc.log import read_log

@@ -5,19 +5,27 @@ Columns are named after the Foxglove message path of the field,
 the series in Foxglove and in the table. Rows are the ``/ego/state`` times
 (one per control step); a topic without a message at a step (``/lead/state``
 and ``/acc/gap`` while no vehicle is ahead) leaves the cell empty (null).
-pyarrow is imported only when a table is written.
+pyarrow is imported only when a table is written. Both files are checked
+before anything is written (:func:`bas_acc.outputs.output_file`: never an
+input, never a folder) and written under a temporary name in the same folder,
+then renamed: a write that fails halfway (a full disk) leaves no file that
+looks complete.
 """
 
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Iterable
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bas_acc.analysis.atomic import write_atomic
 from bas_acc.errors import ConfigError
+from bas_acc.outputs import output_file
 
 __all__ = [
     "ExportFormat",
@@ -25,6 +33,7 @@ __all__ = [
     "step_table",
     "events_table",
     "events_path",
+    "export_paths",
     "export_log",
 ]
 
@@ -92,12 +101,17 @@ def events_path(out: str | Path, fmt: ExportFormat | str) -> Path:
     return out.with_name(f"{stem}.events.{fmt.value}")
 
 
-def export_log(
-    log: Any, out: str | Path, fmt: ExportFormat | str | None = None
-) -> tuple[Path, Path]:
-    """Write the step table to ``out`` and the events next to it; return both paths.
+def export_paths(
+    out: str | Path,
+    fmt: ExportFormat | str | None = None,
+    *,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+) -> tuple[ExportFormat, Path, Path]:
+    """The format, table path and events path of an export to ``out``, all checked.
 
-    ``fmt`` defaults to the suffix of ``out`` (``.csv`` or ``.parquet``).
+    ``fmt`` defaults to the suffix of ``out``. Raises :class:`ConfigError` for an
+    unknown format, and when either file is a folder, lies under a file, cannot
+    be created or is one of ``inputs``.
     """
     out = Path(out)
     if fmt is None:
@@ -106,16 +120,43 @@ def export_log(
         fmt = ExportFormat(fmt)
     except ValueError:
         raise ConfigError(f"format must be csv or parquet, got format={str(fmt)!r}") from None
-    if out.is_dir():
-        raise ConfigError(f"output must be a file path, got the folder {str(out)!r}")
-    if not out.parent.is_dir():
-        raise ConfigError(f"output folder {str(out.parent)!r} does not exist")
+    sources = list(inputs)
+    output_file(out, "out", inputs=sources)
+    ev_out = events_path(out, fmt)
+    output_file(ev_out, "events output", inputs=sources)
+    return fmt, out, ev_out
+
+
+def export_log(
+    log: Any, out: str | Path, fmt: ExportFormat | str | None = None
+) -> tuple[Path, Path]:
+    """Write the step table to ``out`` and the events next to it; return both paths.
+
+    ``fmt`` defaults to the suffix of ``out`` (``.csv`` or ``.parquet``). Neither
+    file may be the log itself.
+    """
+    fmt, out, ev_out = export_paths(out, fmt, inputs=[log.path])
     steps = step_table(log)
     events = events_table(log)
-    ev_out = events_path(out, fmt)
     _write(steps, out, fmt)
     _write(events, ev_out, fmt)
     return out, ev_out
+
+
+def _cells(arr: np.ndarray) -> Any:
+    """An object column as an Arrow array: bool, string, or JSON text for anything else."""
+    import pyarrow as pa
+
+    cells = arr.tolist()
+    known = [c for c in cells if c is not None]
+    if known and all(isinstance(c, bool) for c in known):
+        return pa.array(cells, type=pa.bool_())
+    if not all(isinstance(c, str) for c in known):
+        cells = [
+            c if c is None or isinstance(c, str) else json.dumps(c, sort_keys=True, default=str)
+            for c in cells
+        ]
+    return pa.array(cells, type=pa.string())
 
 
 def _write(columns: dict[str, np.ndarray], path: Path, fmt: ExportFormat) -> None:
@@ -126,21 +167,16 @@ def _write(columns: dict[str, np.ndarray], path: Path, fmt: ExportFormat) -> Non
         if arr.dtype.kind == "f":
             arrays[name] = pa.array(arr, mask=np.isnan(arr))
         elif arr.dtype == object:
-            cells = arr.tolist()
-            known = [c for c in cells if c is not None]
-            kind = pa.bool_() if known and all(isinstance(c, bool) for c in known) else pa.string()
-            arrays[name] = pa.array(cells, type=kind)
+            arrays[name] = _cells(arr)
         else:
             arrays[name] = pa.array(arr)
     table = pa.table(arrays)
-    try:
-        if fmt is ExportFormat.CSV:
-            import pyarrow.csv as pacsv
+    errors = (OSError, pa.ArrowException)
+    if fmt is ExportFormat.CSV:
+        import pyarrow.csv as pacsv
 
-            pacsv.write_csv(table, path)
-        else:
-            import pyarrow.parquet as pq
+        write_atomic(path, lambda target: pacsv.write_csv(table, target), "out", errors)
+    else:
+        import pyarrow.parquet as pq
 
-            pq.write_table(table, path)
-    except OSError as exc:
-        raise ConfigError(f"cannot write {path}: {exc}") from exc
+        write_atomic(path, lambda target: pq.write_table(table, target), "out", errors)

@@ -6,6 +6,12 @@ logged ``h``, so a log can be judged against a stricter headway than it was
 run with. A violation is a run of consecutive control steps with ``h ≤ 0``
 (optionally also ``D < min_gap``); it ends at the first safe step, at a hole in
 the gap messages (no lead), or at the end of the log (then it is *open*).
+
+The verdict is ``pass`` only for a judgeable log
+(:func:`bas_acc.analysis.judgeable.unjudgeable_reasons`: complete, ran its
+configured duration or ended for a stated reason, finite h at every gap step)
+without a counted violation; ``fail`` for any counted violation, even in a
+partial log; ``unjudged`` otherwise.
 """
 
 from __future__ import annotations
@@ -17,10 +23,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bas_acc.analysis.judgeable import check_tau, config_number, run_tau, unjudgeable_reasons
 from bas_acc.errors import ConfigError
 
 __all__ = [
     "DEFAULT_TAU_D",
+    "VERDICTS",
+    "check_options",
     "Violation",
     "HeadwayCheck",
     "check_headway",
@@ -29,6 +38,7 @@ __all__ = [
 ]
 
 DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration gives τ_d
+VERDICTS = ("pass", "fail", "unjudged")
 _EPS = 1e-6  # [s] tolerance when comparing event and sample times
 
 
@@ -76,8 +86,9 @@ class HeadwayCheck:
     tau_d: float  # [s] the τ the log was judged with
     min_gap: float | None  # [m]
     grace_s: float  # [s]
-    min_h_m: float | None  # smallest h over the log [m] (None: no gap sample)
+    min_h_m: float | None  # smallest finite h over the log [m] (None: no gap sample)
     violations: tuple[Violation, ...] = field(default_factory=tuple)
+    unjudged: tuple[str, ...] = ()  # why the log cannot be certified (empty: it can)
 
     @property
     def counted(self) -> tuple[Violation, ...]:
@@ -90,12 +101,25 @@ class HeadwayCheck:
         return tuple(v for v in self.violations if v.excused)
 
     @property
+    def verdict(self) -> str:
+        """``fail`` with a counted violation, else ``unjudged`` if uncertifiable, else ``pass``."""
+        if self.counted:
+            return "fail"
+        return "unjudged" if self.unjudged else "pass"
+
+    @property
     def passed(self) -> bool:
-        """Whether no counted violation was found."""
-        return not self.counted
+        """Whether the log is certified: judgeable, and no counted violation."""
+        return self.verdict == "pass"
 
     def line(self) -> str:
-        """One line: ``PASS path min_h=…m`` or ``FAIL path min_h=…m first=…s duration=…s``."""
+        """One line: ``PASS path min_h=…m``, ``FAIL path min_h=…m first=…s …`` or ``UNJUDGED …``.
+
+        ``UNJUDGED path: reason; reason`` names why the log cannot be certified; a
+        ``FAIL`` line of a log that is also unjudgeable ends with ``; also UNJUDGED: …``.
+        """
+        if self.verdict == "unjudged":
+            return f"UNJUDGED {self.path}: " + "; ".join(self.unjudged)
         words = ["PASS" if self.passed else "FAIL", self.path, f"min_h={_num(self.min_h_m)}m"]
         counted = self.counted
         if counted:
@@ -106,12 +130,20 @@ class HeadwayCheck:
                 words += [f"violations={len(counted)}", f"total={total:.2f}s"]
         if self.excused:
             words.append(f"excused={len(self.excused)}")
-        return " ".join(words)
+        line = " ".join(words)
+        if self.unjudged:
+            line += "; also UNJUDGED: " + "; ".join(self.unjudged)
+        return line
 
     def message(self) -> str:
-        """A sentence on the first counted violation (empty when the log passes)."""
+        """A sentence on the first counted violation, or on why the log cannot be certified.
+
+        Empty when the log passes.
+        """
         counted = self.counted
         if not counted:
+            if self.unjudged:
+                return f"cannot certify {self.name}: " + "; ".join(self.unjudged)
             return ""
         v = counted[0]
         what = "headway violated" if "headway" in v.cause else f"gap below {self.min_gap:g} m"
@@ -124,13 +156,17 @@ class HeadwayCheck:
         if len(counted) > 1:
             total = sum(x.duration_s for x in counted)
             text += f"; {len(counted)} violations, {total:.2f} s in all"
+        if self.unjudged:
+            text += "; also unjudged: " + "; ".join(self.unjudged)
         return text
 
     def as_dict(self) -> dict[str, Any]:
         """A JSON-able dict of the verdict."""
         return {
             "path": self.path,
+            "verdict": self.verdict,
             "passed": self.passed,
+            "unjudgeable_reasons": list(self.unjudged),
             "tau_d_s": self.tau_d,
             "min_gap_m": self.min_gap,
             "grace_s": self.grace_s,
@@ -177,6 +213,26 @@ def violation_runs(
     return out
 
 
+def check_options(
+    tau: float | None = None, min_gap: float | None = None, grace: float = 0.0
+) -> None:
+    """Raise :class:`ConfigError` unless τ, the minimum gap and the grace time are sensible.
+
+    ``tau`` [s] must be finite, > 0 and at most :data:`~bas_acc.analysis.judgeable.TAU_MAX`
+    (a larger one makes τ·v overflow long before it means anything); ``min_gap`` [m]
+    and ``grace`` [s] finite and >= 0.
+    """
+    if tau is not None:
+        check_tau(tau)
+    for name, value in (("min_gap", min_gap), ("grace", grace)):
+        if value is None:
+            continue
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (ok and math.isfinite(value) and value >= 0):
+            unit = "m" if name == "min_gap" else "s"
+            raise ConfigError(f"{name} must be finite and >= 0 {unit}, got {name}={value!r}")
+
+
 def check_headway(
     log: Any,
     tau_d: float | None = None,
@@ -191,30 +247,26 @@ def check_headway(
     excuses a violation that starts at a ``lead_changed`` event (or within
     one step after it) and ends within ``grace`` seconds: a cut-in into the
     unsafe set that the controller did not cause. An open violation (still
-    violated when the log ends) is never excused. Raises
-    :class:`bas_acc.errors.LogError` when the log has no ``/acc/gap`` or no
-    ``/ego/state`` messages.
+    violated when the log ends) is never excused. The result's ``unjudged``
+    lists why the log cannot be certified (see :mod:`bas_acc.analysis.judgeable`).
+    Raises :class:`ConfigError` for bad options and :class:`bas_acc.errors.LogError`
+    when the log has no ``/acc/gap`` or no ``/ego/state`` messages or a bad τ_d.
     """
-    config = log.run_config or {}
-    if tau_d is None:
-        tau_d = float(config.get("tau_d", DEFAULT_TAU_D))
-    if not (isinstance(tau_d, (int, float)) and math.isfinite(tau_d) and tau_d > 0):
-        raise ConfigError(f"tau must be > 0 s, got tau={tau_d!r}")
-    if min_gap is not None and not (math.isfinite(min_gap) and min_gap >= 0):
-        raise ConfigError(f"min_gap must be >= 0 m, got min_gap={min_gap!r}")
-    if not (math.isfinite(grace) and grace >= 0):
-        raise ConfigError(f"grace must be >= 0 s, got grace={grace!r}")
+    check_options(tau_d, min_gap, grace)
+    tau_d = run_tau(log, DEFAULT_TAU_D) if tau_d is None else float(tau_d)
+    config = log.run_config if isinstance(log.run_config, dict) else {}
     gap = log.topic("/acc/gap")
     ego = log.topic("/ego/state")
     t = np.asarray(gap["t"], dtype=float)
     D = np.asarray(gap["D"], dtype=float)
-    v = _at(t, np.asarray(ego["t"], dtype=float), np.asarray(ego["v"], dtype=float))
-    h = D - tau_d * v
+    v, measured = _at(t, np.asarray(ego["t"], dtype=float), np.asarray(ego["v"], dtype=float))
+    with np.errstate(over="ignore", invalid="ignore"):
+        h = D - tau_d * v
     finite = np.isfinite(h)
     bad_h = finite & (h <= 0.0)
     bad_d = np.isfinite(D) & (D < min_gap) if min_gap is not None else np.zeros_like(bad_h)
-    dt = config.get("dt")
-    step = float(dt) if isinstance(dt, (int, float)) and dt > 0 else sample_period(t)
+    dt = config_number(config, "dt")
+    step = dt if dt is not None and dt > 0 else sample_period(t)
     changes = np.array(
         [float(e["t"]) for e in log.events if e.get("kind") == "lead_changed"], dtype=float
     )
@@ -254,19 +306,27 @@ def check_headway(
         grace_s=float(grace),
         min_h_m=float(np.min(h[finite])) if finite.any() else None,
         violations=tuple(found),
+        unjudged=tuple(unjudgeable_reasons(log, t, D, v, h, measured)),
     )
 
 
-def _at(t: NDArray[np.float64], t_src: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray:
-    """``x`` sampled at the times ``t``: exact where the times match, else interpolated."""
+def _at(
+    t: NDArray[np.float64], t_src: NDArray[np.float64], x: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """``x`` at the times ``t`` (exact where the times match, else interpolated); where exact."""
     if t_src.size == 0:
-        return np.full_like(t, np.nan)
-    ns, ns_src = np.rint(t * 1e9).astype(np.int64), np.rint(t_src * 1e9).astype(np.int64)
+        return np.full_like(t, np.nan), np.zeros(t.shape, dtype=bool)
+    ns, ns_src = _ns(t), _ns(t_src)
     i = np.clip(np.searchsorted(ns_src, ns), 0, ns_src.size - 1)
     exact = ns_src[i] == ns
     out = np.interp(t, t_src, x)
     out[exact] = x[i[exact]]
-    return out
+    return out, exact
+
+
+def _ns(t: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Times [s] as integer nanoseconds (the reader checked they are log times)."""
+    return np.rint(t * 1e9).astype(np.int64)
 
 
 def _name(path: str) -> str:

@@ -2,7 +2,8 @@
 
 A passing log is a plain testcase, a violating one carries a ``<failure>``
 whose message is the first violation and whose text lists them all, and a
-log that could not be read carries an ``<error>``. CI systems (GitLab,
+log that could not be read or judged (``UNJUDGED``: truncated, no end event,
+…) carries an ``<error>``, never a pass. CI systems (GitLab,
 Jenkins, GitHub Actions reporters) show these as test results.
 """
 
@@ -12,8 +13,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from bas_acc.analysis.atomic import write_atomic
 from bas_acc.analysis.headway import HeadwayCheck
-from bas_acc.errors import ConfigError
 
 __all__ = ["BadLog", "CLASSNAME", "write_junit"]
 
@@ -43,6 +44,10 @@ def write_junit(
             err = Error(result.message, "bad_input")
             err.text = result.message
             case.result = [err]
+        elif result.verdict == "unjudged":
+            err = Error(result.message(), "unjudged")
+            err.text = "\n".join(result.unjudged)
+            case.result = [err]
         elif not result.passed:
             fail = Failure(result.message(), "headway_violation")
             fail.text = "\n".join(
@@ -52,14 +57,12 @@ def write_junit(
                 + (" excused" if v.excused else "")
                 for v in result.violations
             )
+            if result.unjudged:
+                fail.text += "\nunjudged: " + "; ".join(result.unjudged)
             case.result = [fail]
         suite.add_testcase(case)
     suite.update_statistics()
     xml = JUnitXml()
     xml.add_testsuite(suite)
     out = Path(out)
-    try:
-        xml.write(str(out), pretty=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot write {out}: {exc}") from exc
-    return out
+    return write_atomic(out, lambda target: xml.write(str(target), pretty=True), "junit")

@@ -10,16 +10,20 @@ is imported inside :func:`plot_logs` and draws without a display (Agg).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bas_acc.analysis.atomic import write_atomic
 from bas_acc.analysis.headway import DEFAULT_TAU_D
+from bas_acc.analysis.judgeable import config_number, run_tau
 from bas_acc.errors import ConfigError, LogError
+from bas_acc.outputs import output_file
 
-__all__ = ["plot_logs", "G"]
+__all__ = ["plot_logs", "check_plot_path", "G"]
 
 G = 9.81  # [m/s²]
 _COLORS = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown")
@@ -30,6 +34,16 @@ def _series(log: Any, topic: str, field: str) -> tuple[np.ndarray, np.ndarray] |
     if not data or field not in data or len(data.get("t", ())) == 0:
         return None
     return np.asarray(data["t"], dtype=float), np.asarray(data[field], dtype=float)
+
+
+def check_plot_path(out: str | Path, inputs: Iterable[str | os.PathLike[str]] = ()) -> str:
+    """Check the picture path ``out`` (suffix, writable, none of ``inputs``); return its format."""
+    out = Path(out)
+    fmt = out.suffix.lstrip(".").lower()
+    if fmt not in ("png", "pdf", "svg"):
+        raise ConfigError(f"out must end in .png, .pdf or .svg, got out='{out}'")
+    output_file(out, "out", inputs=inputs)
+    return fmt
 
 
 def plot_logs(
@@ -49,13 +63,9 @@ def plot_logs(
     from bas_acc.analysis.headway import check_headway
 
     out = Path(out)
-    fmt = out.suffix.lstrip(".").lower()
-    if fmt not in ("png", "pdf", "svg"):
-        raise ConfigError(f"output must end in .png, .pdf or .svg, got {str(out)!r}")
-    if not out.parent.is_dir():
-        raise ConfigError(f"output folder {str(out.parent)!r} does not exist")
     if not logs:
         raise ConfigError("plot needs at least one log")
+    fmt = check_plot_path(out, [log.path for log in logs])
 
     fig = Figure(figsize=(11, 10), layout="constrained")
     ax_v, ax_d, ax_h, ax_a = fig.subplots(4, 1, sharex=True)
@@ -64,8 +74,8 @@ def plot_logs(
     names = [Path(str(log.path)).name for log in logs]
     for i, log in enumerate(logs):
         color = _COLORS[i % len(_COLORS)]
-        config = log.run_config or {}
-        tau = float(tau_d if tau_d is not None else config.get("tau_d", DEFAULT_TAU_D))
+        config = log.run_config if isinstance(log.run_config, dict) else {}
+        tau = float(tau_d) if tau_d is not None else run_tau(log, DEFAULT_TAU_D)
         ego_v = _series(log, "/ego/state", "v")
         if ego_v is None:
             raise LogError(f"{names[i]} has no /ego/state messages")
@@ -74,8 +84,9 @@ def plot_logs(
         if lead_v is not None:
             ax_v.plot(*lead_v, color=color, ls="--", lw=1.2)
         ax_v.plot(t_e, v_f, color=color, lw=1.5)
-        if config.get("v_desired") is not None:
-            ax_v.axhline(float(config["v_desired"]), color=color, ls=":", lw=1.0)
+        v_desired = config_number(config, "v_desired")
+        if v_desired is not None:
+            ax_v.axhline(v_desired, color=color, ls=":", lw=1.0)
         gap = _series(log, "/acc/gap", "D")
         if gap is not None:
             t_g, D = gap
@@ -137,5 +148,5 @@ def plot_logs(
     for ax in (ax_v, ax_d, ax_h, ax_a):
         ax.grid(True, alpha=0.3)
     fig.legend(handles=run_handles, loc="outside upper center", ncols=min(len(logs), 3))
-    fig.savefig(out, format=fmt, dpi=dpi)
+    write_atomic(out, lambda target: fig.savefig(target, format=fmt, dpi=dpi))
     return out

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bas_acc.analysis.headway import violation_runs
+from bas_acc.analysis.headway import DEFAULT_TAU_D, violation_runs
+from bas_acc.analysis.judgeable import config_number, run_tau
 
 __all__ = ["summarize", "violation_intervals"]
 
@@ -48,9 +49,9 @@ def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:
 
     ``tau_d`` defaults to the run's configured time headway, else 1.8 s.
     """
-    config = log.run_config or {}
+    config = log.run_config if isinstance(log.run_config, dict) else {}
     if tau_d is None:
-        tau_d = float(config.get("tau_d", 1.8))
+        tau_d = run_tau(log, DEFAULT_TAU_D)
     topics = log.topics
     gap = topics.get("/acc/gap", {})
     ego = topics.get("/ego/state", {})
@@ -67,11 +68,11 @@ def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:
         D = gap["D"]
         # h recomputed from the gap and the follower speed at the same time
         v_at = np.interp(tg, ego["t"], ego["v"]) if ego else np.full_like(D, np.nan)
-        h = D - tau_d * v_at
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            h = D - tau_d * v_at
             th = np.where(v_at > 1e-9, D / v_at, np.inf)
         if np.isfinite(h).any():
-            min_h = _fin(np.nanmin(h))
+            min_h = _fin(np.min(h[np.isfinite(h)]))
         if np.isfinite(th).any():
             min_th = _fin(np.nanmin(th[np.isfinite(th)]))
         iv = violation_intervals(tg, h)
@@ -92,15 +93,17 @@ def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:
         t, v, a = ego["t"], ego["v"], ego["a"]
         out["max_abs_accel_g"] = _fin(np.nanmax(np.abs(a)) / G) if np.isfinite(a).any() else None
         out["final_speed_mps"] = _fin(v[-1])
-        v_d = config.get("v_desired")
+        v_d = config_number(config, "v_desired")
         reach = None
         if v_d is not None:
-            idx = np.flatnonzero(np.abs(v - float(v_d)) <= 0.1)
+            idx = np.flatnonzero(np.abs(v - v_d) <= 0.1)
             reach = float(t[idx[0]]) if idx.size else None
         out["time_to_v_desired_s"] = reach
         if t.size > 2:
-            jerk = np.diff(a) / np.diff(t)
-            out["rms_jerk_mps3"] = _fin(np.sqrt(np.nanmean(jerk**2)))
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                jerk = np.diff(a) / np.diff(t)
+                rms = np.sqrt(np.nanmean(jerk**2)) if np.isfinite(jerk).any() else None
+            out["rms_jerk_mps3"] = _fin(rms)
         else:
             out["rms_jerk_mps3"] = None
     else:
@@ -108,7 +111,8 @@ def summarize(log: Any, tau_d: float | None = None) -> dict[str, Any]:
             max_abs_accel_g=None, final_speed_mps=None, time_to_v_desired_s=None, rms_jerk_mps3=None
         )
     ends = [e for e in log.events if e.get("kind") == "end"]
-    out["end_reason"] = ends[-1]["detail"].get("reason") if ends else None
+    reason = ends[-1]["detail"].get("reason") if ends else None
+    out["end_reason"] = None if reason is None else str(reason)
     out["truncated"] = bool(log.truncated)
     out["config"] = config
     return out

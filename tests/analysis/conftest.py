@@ -78,9 +78,21 @@ def write_steps(
     steps: Sequence[dict[str, float | None]],
     events: Sequence[tuple[float, str, dict[str, Any]]] = (),
     dt: float = 0.1,
+    *,
+    end: dict[str, Any] | None = None,
+    config: dict[str, Any] | None = None,
 ) -> Path:
-    """A log written with the Recorder from ``steps`` (``t``, ``D``, ``v``; ``D=None``: no lead)."""
-    rec = Recorder(path, {"tau_d": TAU, "dt": dt}).start()
+    """A log written with the Recorder from ``steps`` (``t``, ``D``, ``v``; ``D=None``: no lead).
+
+    Like a run, it ends with an ``end`` event at the last step, ``{"reason": "duration"}``
+    unless ``end`` says otherwise (``{}``: no end event), and its configuration has
+    ``tau_d``, ``dt`` and ``duration`` (the last step's t), updated from ``config``.
+    """
+    last = float(steps[-1]["t"])  # type: ignore[arg-type]
+    run_config = {"tau_d": TAU, "dt": dt, "duration": last, **(config or {})}
+    rec = Recorder(path, run_config).start()
+    end = {"reason": "duration"} if end is None else end
+    events = [*events, (last, "end", end)] if end else list(events)
     pending = sorted(events, key=lambda e: e[0])
     for s in steps:
         t, D, v = float(s["t"]), s["D"], float(s["v"])  # type: ignore[arg-type]

@@ -12,7 +12,8 @@ import xmlschema
 from mcap.writer import Writer
 
 from bas_acc.analysis import check_headway
-from bas_acc.log import read_log
+from bas_acc.log import TOPICS, read_log
+from bas_acc.log.topics import json_schema
 
 XSD = Path(__file__).parent / "data" / "junit-10.xsd"
 TAU = 1.8  # [s]
@@ -122,7 +123,7 @@ def test_bad_inputs_exit_2_with_one_line(cli, tmp_path, steps_log, pidb_log):
     with no_ego.open("wb") as f:
         w = Writer(f)
         w.start()
-        sid = w.register_schema("bas_acc.Gap", "jsonschema", b"{}")
+        sid = w.register_schema("bas_acc.Gap", "jsonschema", json_schema(TOPICS["/acc/gap"]))
         cid = w.register_channel("/acc/gap", "json", sid)
         for i in range(10):
             w.add_message(
@@ -150,7 +151,7 @@ def test_bad_inputs_exit_2_with_one_line(cli, tmp_path, steps_log, pidb_log):
     assert res.exit_code == 2
     assert res.stdout.startswith("PASS")
     # bad options
-    for args in (["--tau", "-1"], ["--grace", "-0.5"], ["--min-gap", "-2"]):
+    for args in (["--tau", "-1"], ["--grace", "-0.5"], ["--min-gap", "-2"], ["--tau", "1e308"]):
         res = cli("check", pidb_log, *args)
         assert res.exit_code == 2
         assert len(res.stderr.splitlines()) == 1

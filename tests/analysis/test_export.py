@@ -57,7 +57,7 @@ def test_parquet_from_suffix_and_empty_cells_without_lead(cli, steps_log, tmp_pa
     assert table["/lead/state.id"].to_pylist()[12] is None
     assert table.schema.field("/acc/control.saturated").type == "bool"
     events = pq.read_table(tmp_path / "gap.events.parquet")
-    assert events["kind"].to_pylist() == ["lead_changed"]
+    assert events["kind"].to_pylist() == ["lead_changed", "end"]
     res = cli("export", log, "-o", tmp_path / "gap.xlsx")
     assert res.exit_code == 2
     assert res.stderr.startswith("error: format must be csv or parquet")

@@ -59,10 +59,13 @@ def test_truncated_copy_is_inspected_with_a_warning(cli, pidb_log, tmp_path):
     assert s["truncated"] is True
     assert 0 < s["duration_s"] < 60.0
     assert s["warnings"]
-    # check reads it too: what is there is judged, the warning goes to stderr
+    assert s["verdict"] == "unjudged"
+    assert s["unjudgeable_reasons"][0].startswith(f"truncated at t={s['duration_s']:.3f} s of 60 s")
+    # check reads it too, but cannot certify half a run: exit 2, the reason on one line
     res = cli("check", cut)
-    assert res.exit_code == 0
-    assert res.stdout.startswith("PASS")
+    assert res.exit_code == 2
+    assert res.stdout == f"UNJUDGED {cut}: " + "; ".join(s["unjudgeable_reasons"]) + "\n"
+    assert "(no end event)" in res.stdout
     assert res.stderr.startswith("warning: ")
 
 

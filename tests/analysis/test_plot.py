@@ -30,9 +30,11 @@ def test_plot_one_run_and_other_formats(cli, pidb_log, tmp_path):
     assert (tmp_path / "one.svg").read_text().lstrip().startswith("<?xml")
     res = cli("plot", pidb_log, "-o", tmp_path / "one.gif")
     assert res.exit_code == 2
-    assert res.stderr.startswith("error: output must end in .png")
-    res = cli("plot", pidb_log, "-o", tmp_path / "nowhere" / "x.png")
-    assert res.exit_code == 2
+    assert res.stderr.startswith("error: out must end in .png")
+    # a missing folder is created, as for every output (bas_acc.outputs.output_file)
+    res = cli("plot", pidb_log, "-o", tmp_path / "new" / "x.png")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "new" / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_importing_analysis_does_not_import_matplotlib():
