@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 import orjson
-from mcap.records import Attachment, Channel, Metadata, Schema
+from mcap.records import Attachment, Channel, Header, Metadata, Schema
 from numpy.typing import NDArray
 
 from bas_acc.errors import LogError
@@ -165,12 +165,12 @@ class _Columns:
 
     def _type_error(self, spec: _Field, value: Any, log_time: int) -> LogError:
         got = _JSON_NAME.get(type(value), type(value).__name__)
-        shown = orjson.dumps(value).decode()
-        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        if value is not None:
+            shown = orjson.dumps(value).decode()
+            got += " " + (shown if len(shown) <= 40 else shown[:37] + "...")
         return LogError(
-            f"{self.label} field {spec.name!r} is {got} {shown} at log time "
-            f"{log_time / 1e9:.3f} s, the schema declares {spec.kind}"
-            + (" or null" if spec.nullable else "")
+            f"{self.label} field {spec.name!r} is {got} at log time {log_time / 1e9:.3f} s, "
+            f"the schema declares {spec.kind}" + (" or null" if spec.nullable else "")
         )
 
     def arrays(self) -> dict[str, NDArray[Any]]:
@@ -191,11 +191,12 @@ class _Columns:
         return {"t": out.pop("t"), **out}
 
     def _check_time(self, t: NDArray[np.float64], ns: NDArray[np.int64]) -> None:
-        off = np.abs(t * 1e9 - ns) > _T_TOLERANCE_NS
+        with np.errstate(over="ignore", invalid="ignore"):
+            off = ~(np.abs(t * 1e9 - ns) <= _T_TOLERANCE_NS)
         if off.any():
             k = int(np.argmax(off))
             raise LogError(
-                f"{self.label} field 't' is {t[k]!r} s at log time {ns[k] / 1e9:.3f} s; "
+                f"{self.label} field 't' is {float(t[k]):.9g} s at log time {ns[k] / 1e9:.3f} s; "
                 "the contract says t is the log time"
             )
         step = np.diff(ns)
@@ -415,8 +416,9 @@ def read_log(path: str | os.PathLike[str]) -> Log:
     """Read the MCAP log at ``path`` into per-topic arrays (see :class:`Log`).
 
     Raises :class:`LogError` for a missing path, an empty file, a file that is
-    not MCAP, a contract topic whose schema or messages break the contract, or
-    messages that do not decode as their schema declares, and
+    not MCAP, a file cut before its header, a contract topic whose schema or
+    messages break the contract, or messages that do not decode as their schema
+    declares, and
     :class:`~bas_acc.log.scan.CorruptLogError` (a :class:`LogError`) for damaged
     bytes. A file cut short (its writer was killed) is read up to its last
     complete record, with ``truncated=True`` and a one-line warning.
@@ -426,6 +428,7 @@ def read_log(path: str | os.PathLike[str]) -> Log:
     reading = _Reading(path)
     sinks = reading.sinks
     scanner = RecordScanner(path)
+    header = False
     for item in scanner:
         if type(item) is tuple:
             cid, log_time, data = item
@@ -448,6 +451,10 @@ def read_log(path: str | os.PathLike[str]) -> Log:
             reading.metadata[item.name] = dict(item.metadata)
         elif kind is Attachment:
             reading.attachments[item.name] = item.data
+        elif kind is Header:
+            header = True
+    if not header:
+        raise LogError(f"{path}: truncated before its header record: nothing was recorded")
     return _assemble(reading, scanner)
 
 

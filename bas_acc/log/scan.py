@@ -304,9 +304,9 @@ class RecordScanner:
                     yield from self._data_record(op, body, off)
             elif op == Opcode.FOOTER:
                 summary_crc = zlib.crc32(body[:16], zlib.crc32(head, crc))
-                self._footer(f, body, off, size, summary_start, summary_crc)
+                self._footer(f, body, off, summary_start, summary_crc)
                 self._check_summary(statistics, indexed)
-                self.complete = True
+                self.complete = not self.truncated
                 return
             else:
                 crc = zlib.crc32(body, zlib.crc32(head, crc))
@@ -478,16 +478,19 @@ class RecordScanner:
             raise bad(f"decompressed to {len(data)} bytes, the header says {size}")
         return data
 
-    def _footer(
-        self, f: BinaryIO, body: bytes, off: int, size: int, summary_start: int, crc: int
-    ) -> None:
+    def _footer(self, f: BinaryIO, body: bytes, off: int, summary_start: int, crc: int) -> None:
         footer, _ = self._record(Opcode.FOOTER, body, off)
-        if off + 9 + len(body) + 8 != size:
+        after = off + 9 + len(body)
+        tail = f.read(9)
+        if len(tail) < 8 and tail == MCAP_MAGIC[: len(tail)]:
+            self.truncated = True  # cut inside the closing magic: every record is there
+            self.truncation = "the file ends before its closing magic (all data was read)"
+        elif len(tail) != 8:
             raise self._corrupt(
                 off, "the footer is not followed by the closing magic", Opcode.FOOTER
             )
-        if f.read(8) != MCAP_MAGIC:
-            raise self._corrupt(size - 8, "bad closing magic bytes")
+        elif tail != MCAP_MAGIC:
+            raise self._corrupt(after, "bad closing magic bytes")
         start = footer.summary_start
         if start != (0 if off == summary_start else summary_start):
             raise self._corrupt(

@@ -38,9 +38,8 @@ def test_directory(tmp_path):
 def test_only_the_magic(tmp_path):
     p = tmp_path / "magic.mcap"
     p.write_bytes(b"\x89MCAP0\r\n")
-    log = read_log(p)
-    assert log.truncated and log.topics == {} and log.run_config is None
-    assert len(log.warnings) == 1 and log.warnings[0].startswith("magic.mcap: truncated log")
+    with pytest.raises(LogError, match=re.escape(f"{p}: truncated before its header record")):
+        read_log(p)
 
 
 def test_errors_are_value_errors_and_one_line(tmp_path):

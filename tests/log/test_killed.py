@@ -1,11 +1,14 @@
 """A run killed with SIGKILL leaves a file readable up to its last complete chunk."""
 
+import struct
+
 import numpy as np
 import pytest
 from killed_writer import kill, start_child
 from mcap.reader import make_reader
 
 from bas_acc.log import read_log, repair_log
+from bas_acc.log.scan import CorruptLogError
 
 
 def test_kill_mid_chunk_loses_less_than_a_second(tmp_path):
@@ -27,6 +30,24 @@ def test_kill_mid_chunk_loses_less_than_a_second(tmp_path):
     lost = t_kill - log.duration_s
     assert 0.0 <= lost < 1.0
     assert log.counts["/scene"] == 71
+    # the killed writer left its last chunk open with the placeholder length 2**64 - 1
+    data = out.read_bytes()
+    offsets, off = [], 8
+    while True:
+        op, length = struct.unpack_from("<BQ", data, off)
+        if length == 2**64 - 1:
+            assert op == 0x06 and off == len(data) - 53  # the open chunk's header, nothing more
+            break
+        offsets.append((off, op))
+        off += 9 + length
+    # a damaged byte inside an earlier chunk of the same killed file is corruption, not a cut
+    chunk = [o for o, op in offsets if op == 0x06][3]
+    damaged = bytearray(data)
+    damaged[chunk + 9 + 45 + 100] ^= 0x20
+    bad = out.with_name("killed-damaged.mcap")
+    bad.write_bytes(bytes(damaged))
+    with pytest.raises(CorruptLogError, match=f"corrupt chunk at byte {chunk} "):
+        read_log(bad)
 
 
 def test_kill_while_writing(tmp_path):
