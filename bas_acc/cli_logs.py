@@ -169,26 +169,21 @@ def check_cmd(
 def _check_one(
     path: Path, tau: float | None, min_gap: float | None, grace: float
 ) -> tuple[Any, int]:
-    """Read and judge one log, print its line; return the result and its exit code (0, 1, 2).
+    """Judge one log (:func:`bas_acc.analysis.check_file`) and print what it found.
 
-    The line goes to stdout (``PASS``, ``FAIL``, ``UNJUDGED``), or ``error: …`` to
-    stderr for a log that cannot be read (missing, not MCAP, corrupt, foreign).
+    The reader's warnings go to stderr, then the verdict line to stdout (``PASS``,
+    ``FAIL``, ``UNJUDGED``); a log that cannot be read or judged is one ``error: …``
+    line on stderr.
     """
-    from bas_acc.analysis import BadLog, check_headway
+    from bas_acc.analysis import BadLog, check_file
 
-    try:
-        log = _read(path)
-        result: Any = _untrusted(check_headway)(log, tau, min_gap=min_gap, grace=grace)
-    except BasAccError as exc:
-        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        typer.echo(f"error: {message}", err=True)
-        return BadLog(str(path), message), 2
-    except Exception as exc:  # noqa: BLE001 - a log is untrusted input
-        message = f"{path}: {_unexpected(exc)}"
-        typer.echo(f"error: {message}", err=True)
-        return BadLog(str(path), message), 2
-    typer.echo(result.line())
-    return result, {"pass": 0, "fail": 1, "unjudged": 2}[result.verdict]
+    result, log, code = check_file(path, tau, min_gap=min_gap, grace=grace)
+    if isinstance(result, BadLog):
+        typer.echo(f"error: {result.message}", err=True)
+    else:
+        _warn(log)
+        typer.echo(result.line())
+    return result, code
 
 
 @one_line_errors

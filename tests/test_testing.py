@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from bas_acc.errors import LogError
 from bas_acc.log import read_log
 from bas_acc.testing import acc_run, assert_no_headway_violation  # noqa: F401  (fixture)
 
@@ -64,3 +65,19 @@ def test_readme_example_runs_verbatim(pytester):
     args = [] if installed else ["-p", "bas_acc.testing"]
     result = pytester.runpytest_inprocess(*args, "-q", "-p", "no:cacheprovider")
     result.assert_outcomes(passed=1)
+
+
+def test_a_log_that_cannot_be_certified_fails_the_assertion(acc_run, tmp_path):  # noqa: F811
+    log = acc_run(world="analytic", controller="pidb", duration=3)
+    assert_no_headway_violation(log)
+    data = log.path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])  # the run's first half, no end event
+    with pytest.raises(AssertionError, match=r"^cannot certify cut\.mcap: truncated at t=") as info:
+        assert_no_headway_violation(cut)
+    assert str(info.value).endswith(" s of 3 s (no end event)")
+    damaged = bytearray(data)
+    damaged[len(data) // 3] ^= 0x01
+    cut.write_bytes(bytes(damaged))
+    with pytest.raises(LogError, match=r"^cut\.mcap: corrupt "):
+        assert_no_headway_violation(cut)

@@ -5,8 +5,8 @@ a table or a report is written.
 """
 
 from bas_acc.analysis.export import ExportFormat, events_table, export_log, step_table
-from bas_acc.analysis.headway import HeadwayCheck, Violation, check_headway
-from bas_acc.analysis.junit import BadLog, write_junit
+from bas_acc.analysis.headway import BadLog, HeadwayCheck, Violation, check_file, check_headway
+from bas_acc.analysis.junit import write_junit
 from bas_acc.analysis.plot import plot_logs
 from bas_acc.analysis.summary import summarize, violation_intervals
 
@@ -16,6 +16,7 @@ __all__ = [
     "violation_intervals",
     # headway check
     "check_headway",
+    "check_file",
     "HeadwayCheck",
     "Violation",
     # reports, tables and pictures

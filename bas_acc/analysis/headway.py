@@ -17,6 +17,7 @@ partial log; ``unjudged`` otherwise.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,11 +25,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bas_acc.analysis.judgeable import check_tau, config_number, run_tau, unjudgeable_reasons
-from bas_acc.errors import ConfigError
+from bas_acc.errors import BasAccError, ConfigError
 
 __all__ = [
     "DEFAULT_TAU_D",
     "VERDICTS",
+    "EXIT_CODES",
+    "BadLog",
+    "check_file",
     "check_options",
     "Violation",
     "HeadwayCheck",
@@ -39,6 +43,7 @@ __all__ = [
 
 DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration gives τ_d
 VERDICTS = ("pass", "fail", "unjudged")
+EXIT_CODES = {"pass": 0, "fail": 1, "unjudged": 2}  # of `bas-acc check`; 2 also for a bad log
 _EPS = 1e-6  # [s] tolerance when comparing event and sample times
 
 
@@ -176,7 +181,9 @@ class HeadwayCheck:
 
 
 def _num(x: float | None) -> str:
-    return "nan" if x is None else f"{x:.3f}"
+    if x is None:
+        return "nan"
+    return f"{x:.3f}" if abs(x) < 1e9 else f"{x:.6g}"
 
 
 def sample_period(t: NDArray[np.float64]) -> float:
@@ -308,6 +315,47 @@ def check_headway(
         violations=tuple(found),
         unjudged=tuple(unjudgeable_reasons(log, t, D, v, h, measured)),
     )
+
+
+@dataclass(frozen=True)
+class BadLog:
+    """A log that could not be read or judged: its path and the one-line reason."""
+
+    path: str
+    message: str
+
+
+def check_file(
+    path: str | os.PathLike[str],
+    tau_d: float | None = None,
+    *,
+    min_gap: float | None = None,
+    grace: float = 0.0,
+) -> tuple[HeadwayCheck | BadLog, Any, int]:
+    """Read and judge one log file as ``bas-acc check`` does.
+
+    Returns the verdict (a :class:`BadLog` for a file that cannot be read or has
+    nothing to judge: missing, not MCAP, corrupt, foreign, no gap messages), the
+    :class:`bas_acc.log.Log` (None if unread) and the exit code: 0 certified, 1 a
+    counted violation, 2 otherwise. Never raises for a bad file; the options must
+    have passed :func:`check_options`.
+    """
+    from bas_acc.log import read_log
+
+    log = None
+    try:
+        log = read_log(path)
+        result = check_headway(log, tau_d, min_gap=min_gap, grace=grace)
+    except Exception as exc:  # noqa: BLE001 - a log is untrusted input
+        text = str(exc).splitlines()[0] if str(exc) else ""
+        if not isinstance(exc, BasAccError):  # a bug of ours, not the file's: say so
+            text = f"{path}: unexpected {type(exc).__name__} ({text}); please report it"
+        elif not text:
+            text = type(exc).__name__
+        if log is not None and log.truncated:
+            text += " (the log is truncated)"
+        return BadLog(str(path), text), log, 2
+    return result, log, EXIT_CODES[result.verdict]
 
 
 def _at(

@@ -71,6 +71,10 @@ def _at(t: NDArray[np.float64]) -> str:
     return f"t={float(t):.3f} s"
 
 
+def _steps(n: int) -> str:
+    return f"{n} step" if n == 1 else f"{n} steps"
+
+
 def unjudgeable_reasons(
     log: Any,
     t: NDArray[np.float64],
@@ -124,13 +128,14 @@ def unjudgeable_reasons(
     if missing.any():
         k = int(np.argmax(missing))
         reasons.append(
-            f"no /ego/state speed at {int(missing.sum())} gap steps (first at {_at(t[k])})"
+            f"no /ego/state speed at {_steps(int(missing.sum()))} with a gap message "
+            f"(first at {_at(t[k])})"
         )
     bad = v_measured & ~np.isfinite(h)
     if bad.any():
         k = int(np.argmax(bad))
         reasons.append(
-            f"h not finite at {int(bad.sum())} steps with a gap message (first at {_at(t[k])}: "
+            f"h not finite at {_steps(int(bad.sum()))} with a gap message (first at {_at(t[k])}: "
             f"D={_num(D[k])} m, v={_num(v[k])} m/s)"
         )
     lead = log.topics.get("/lead/state")
@@ -141,7 +146,7 @@ def unjudgeable_reasons(
         if alone.any():
             k = int(np.argmax(alone))
             reasons.append(
-                f"a lead but no /acc/gap message at {int(alone.sum())} steps "
+                f"a lead but no /acc/gap message at {_steps(int(alone.sum()))} "
                 f"(first at {_at(lead['t'][k])})"
             )
     return reasons
@@ -173,4 +178,6 @@ def _end_reasons(
 
 
 def _num(x: float) -> str:
-    return f"{x:.3f}" if math.isfinite(x) else ("null" if math.isnan(x) else str(x))
+    if not math.isfinite(x):
+        return "null" if math.isnan(x) else str(x)
+    return f"{x:.3f}" if abs(x) < 1e9 else f"{x:.6g}"

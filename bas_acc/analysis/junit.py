@@ -10,23 +10,14 @@ Jenkins, GitHub Actions reporters) show these as test results.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 from bas_acc.analysis.atomic import write_atomic
-from bas_acc.analysis.headway import HeadwayCheck
+from bas_acc.analysis.headway import BadLog, HeadwayCheck
 
 __all__ = ["BadLog", "CLASSNAME", "write_junit"]
 
 CLASSNAME = "bas_acc.check"
-
-
-@dataclass(frozen=True)
-class BadLog:
-    """A log that could not be judged: its path and the one-line reason."""
-
-    path: str
-    message: str
 
 
 def write_junit(

@@ -130,3 +130,30 @@ def write_steps(
 @pytest.fixture(scope="session")
 def steps_log() -> Callable[..., Path]:
     return write_steps
+
+
+def _analytic(path: Path, **options: Any) -> Path:
+    run(resolve_run_config(world="analytic", **options), out=path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def pid20(logs_dir: Path) -> Path:
+    """The paper's plant under plain PID for 20 s: h <= 0 from 10.74 s, hits the lead at 14.05 s."""
+    return _analytic(logs_dir / "pid20.mcap", controller="pid", duration=20.0)
+
+
+# closing in at 20 m/s from D = 60 m (h = 6 m), 20 steps a second: small, fast logs
+SHORT = {"initial": (10.0, 30.0, 60.0), "dt": 0.05}
+
+
+@pytest.fixture(scope="session")
+def pid_short(logs_dir: Path) -> Path:
+    """Plain PID from the short start: h <= 0 within half a second, a collision at 3.35 s."""
+    return _analytic(logs_dir / "pid-short.mcap", controller="pid", duration=5.0, **SHORT)
+
+
+@pytest.fixture(scope="session")
+def pidb_short(logs_dir: Path) -> Path:
+    """PIDB from the short start: safe for its whole 3 s."""
+    return _analytic(logs_dir / "pidb-short.mcap", controller="pidb", duration=3.0, **SHORT)
