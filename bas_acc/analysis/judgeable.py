@@ -2,7 +2,8 @@
 
 ``bas-acc check`` certifies only what it saw. A log is *judgeable* when the
 file is complete (not truncated; a corrupt file never gets this far, the
-reader refuses it), its ``run`` metadata gives the configured ``duration``
+reader refuses it) and carries a data-section CRC that matched (the ``run``
+metadata has no CRC of its own), its ``run`` metadata gives the configured ``duration``
 and ``dt``, its ``end`` event says the run ended for a stated reason (the
 duration, within one step, or a collision, an arrival, a diverged barrier
 state) at its last step, its steps start at 0 and have no holes, and every
@@ -103,6 +104,8 @@ def unjudgeable_reasons(
     if log.truncated:
         after = " (no end event)" if not ends else " (cut after its end event)"
         reasons.append(f"truncated at t={log.duration_s:.3f} s{of}{after}")
+    if not log.truncated and not getattr(log, "verified", False):
+        reasons.append("no data-section CRC: its metadata and records cannot be verified")
     if config is None:
         reasons.append("no run configuration (a log not written by bas_acc?): duration unknown")
     elif duration is None or dt is None:

@@ -64,7 +64,9 @@ class Log:
     ``run_config`` is the resolved configuration from the ``run`` metadata
     record (None if absent). ``duration_s`` is the last log time [s] since the
     run start. ``truncated`` is True for a file cut short (its writer was
-    killed), and ``truncation`` says where.
+    killed), and ``truncation`` says where. ``verified`` is True when the file
+    carries a data-section CRC and it matched: every byte up to ``DataEnd``
+    (metadata included, which has no CRC of its own) is what the writer wrote.
     """
 
     path: Path
@@ -78,6 +80,7 @@ class Log:
     warnings: list[str] = field(default_factory=list)
     duration_s: float = 0.0
     truncation: str = ""
+    verified: bool = False
 
     def topic(self, name: str) -> dict[str, NDArray[Any]]:
         """Return the arrays of topic ``name``; raise :class:`LogError` if it has no messages."""
@@ -508,4 +511,5 @@ def _assemble(reading: _Reading, scanner: RecordScanner) -> Log:
         warnings=warnings,
         duration_s=last_ns / 1e9,
         truncation=scanner.truncation,
+        verified=scanner.data_verified,
     )

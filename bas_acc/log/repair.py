@@ -6,7 +6,9 @@ strict readers (mcap's TypeScript reader, which Foxglove uses) refuse.
 writes the summary section (indexes, statistics) the killed writer never did.
 It reads with the reader's record layer, so a damaged file is refused
 (:class:`~bas_acc.log.scan.CorruptLogError`) instead of being laundered into a
-complete-looking copy.
+complete-looking copy. The copy is for viewing: it has no data-section CRC
+(nothing vouched for the killed file's unchunked records), so ``bas-acc check``
+does not certify it.
 """
 
 from __future__ import annotations

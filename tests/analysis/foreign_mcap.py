@@ -47,6 +47,7 @@ def foreign_log(
     events: list[dict[str, Any]] | None = None,
     extra: Callable[[Writer], None] | None = None,
     order: list[int] | None = None,
+    data_crcs: bool = True,
 ) -> Path:
     """Write ``path`` with mcap's ``Writer`` (see the module docstring); return it.
 
@@ -55,7 +56,8 @@ def foreign_log(
     events); ``config`` the ``run`` metadata's configuration (None: no ``run``
     metadata); ``events`` the ``/events`` messages (default: one ``end`` event,
     reason ``duration``, at the last step); ``extra(writer)`` runs after the
-    channels are registered; ``order`` the steps in the order they are written.
+    channels are registered; ``order`` the steps in the order they are written;
+    ``data_crcs`` whether ``DataEnd`` carries the data-section CRC (mcap's default: no).
     """
     last = round((steps - 1) * dt, 9)
     if config == "default":
@@ -63,7 +65,7 @@ def foreign_log(
     if events is None:
         events = [{"t": last, "kind": "end", "detail": {"reason": "duration", "steps": steps - 1}}]
     with path.open("wb") as f:
-        w = Writer(f, enable_data_crcs=True)
+        w = Writer(f, enable_data_crcs=data_crcs)
         w.start(profile="", library="foreign-test")
         if config is not None:
             w.add_metadata("run", {"config": json.dumps(config)})

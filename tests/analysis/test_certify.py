@@ -86,6 +86,8 @@ CASES = [
      ["the end event is at t=1.000 s, the steps end at t=1.900 s"]),
     ("no duration configured", recorded(config={"duration": "long"}), [], 2,
      ["the run configuration has no valid duration and dt"]),
+    ("no data-section CRC", foreign(data_crcs=False), [], 2,
+     ["no data-section CRC: its metadata and records cannot be verified"]),
     ("no run metadata at all", foreign(config=None), [], 2, ["no run configuration"]),
     ("no run metadata, --tau given", foreign(config=None), ["--tau", "1.8"], 2,
      ["no run configuration"]),

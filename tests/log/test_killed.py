@@ -7,6 +7,7 @@ import pytest
 from killed_writer import kill, start_child
 from mcap.reader import make_reader
 
+from bas_acc.analysis import check_file
 from bas_acc.log import read_log, repair_log
 from bas_acc.log.scan import CorruptLogError
 
@@ -91,3 +92,8 @@ def test_repair_makes_a_killed_log_complete(tmp_path):
     for name, arrays in killed.topics.items():
         for field, values in arrays.items():
             assert np.array_equal(fixed.topics[name][field], values), (name, field)
+    # complete now, but not certifiable: half a run, and nothing vouches for its metadata
+    result, _, code = check_file(fixed_path)
+    assert code == 2 and result.verdict == "unjudged"
+    assert any(r.startswith("no data-section CRC") for r in result.unjudged)
+    assert any(r.startswith("no end event") for r in result.unjudged)
