@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import stat
 from array import array
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
 from pathlib import Path
@@ -239,11 +240,11 @@ def _schema_fields(topic: str, schema: Schema | None) -> list[_Field] | None:
     if not isinstance(properties, dict):
         return None
     required = doc.get("required")
-    required = set(required) if isinstance(required, list) else set()
+    required = {r for r in required if isinstance(r, str)} if isinstance(required, list) else set()
     fields = []
     for name, prop in properties.items():
         kind = prop.get("type") if isinstance(prop, dict) else None
-        kinds = kind if isinstance(kind, list) else [kind]
+        kinds = [k for k in (kind if isinstance(kind, list) else [kind]) if isinstance(k, str)]
         nullable = "null" in kinds
         kinds = ["number" if k == "integer" else k for k in kinds if k != "null"]
         base = kinds[0] if len(kinds) == 1 and kinds[0] in _ALLOWED else "any"
@@ -423,16 +424,42 @@ def read_log(path: str | os.PathLike[str]) -> Log:
     messages break the contract, or messages that do not decode as their schema
     declares, and
     :class:`~bas_acc.log.scan.CorruptLogError` (a :class:`LogError`) for damaged
-    bytes. A file cut short (its writer was killed) is read up to its last
-    complete record, with ``truncated=True`` and a one-line warning.
+    bytes (damage is what is reported when both apply: bad content is only
+    blamed on the file's writer once the CRCs match). A file cut short (its
+    writer was killed) is read up to its last complete record, with
+    ``truncated=True`` and a one-line warning.
     """
     path = Path(path)
     _check_file(path)
     reading = _Reading(path)
-    sinks = reading.sinks
     scanner = RecordScanner(path)
+    records = iter(scanner)
+    try:
+        header = _read_records(path, reading, records)
+    except CorruptLogError:
+        raise
+    except LogError as exc:
+        # damaged bytes can look like bad content (a skipped channel record, a broken
+        # value): read on to the CRCs, and blame the bytes if they do not match
+        error = exc
+        try:
+            for _ in records:
+                pass
+        except CorruptLogError as corrupt:
+            error = corrupt
+        except LogError:
+            pass
+        raise error from None
+    if not header:
+        raise LogError(f"{path}: truncated before its header record: nothing was recorded")
+    return _assemble(reading, scanner)
+
+
+def _read_records(path: Path, reading: _Reading, records: Iterator[Any]) -> bool:
+    """Feed the scanner's records to ``reading``; return whether a header was read."""
+    sinks = reading.sinks
     header = False
-    for item in scanner:
+    for item in records:
         if type(item) is tuple:
             cid, log_time, data = item
             sink = sinks.get(cid)
@@ -442,6 +469,11 @@ def read_log(path: str | os.PathLike[str]) -> Log:
                 sink.add(data, log_time)
             except (orjson.JSONDecodeError, KeyError, TypeError, AttributeError) as exc:
                 raise reading.bad_message(cid, data, log_time, exc) from None
+            except OverflowError:  # MCAP log times are unsigned; ours are int64 nanoseconds
+                topic = reading.channels[cid].topic
+                raise LogError(
+                    f"{path.name}: {topic} message has log time {log_time} ns, beyond 2**63 ns"
+                ) from None
             continue
         kind = type(item)
         if kind is Channel:
@@ -456,9 +488,7 @@ def read_log(path: str | os.PathLike[str]) -> Log:
             reading.attachments[item.name] = item.data
         elif kind is Header:
             header = True
-    if not header:
-        raise LogError(f"{path}: truncated before its header record: nothing was recorded")
-    return _assemble(reading, scanner)
+    return header
 
 
 def _assemble(reading: _Reading, scanner: RecordScanner) -> Log:

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from foreign_mcap import foreign_log
+from mcap.data_stream import RecordBuilder
 from mcap.reader import make_reader
+from mcap.records import Channel, DataEnd, Footer, Header, Schema
 from mcap.writer import Writer
 
 from bas_acc.log import TOPICS
@@ -87,24 +88,27 @@ def message_before_channel(path: Path) -> Path:
 
 
 def channel_redefined(path: Path) -> Path:
+    """A complete, well-formed file whose channel 1 is defined twice with other topics."""
+    builder = RecordBuilder()
+    Header(profile="", library="hand-made").write(builder)
+    schema = json_schema(TOPICS["/acc/gap"])
+    Schema(id=1, name="bas_acc.Gap", encoding="jsonschema", data=schema).write(builder)
+    for topic in ("/acc/gap", "/ego/state"):
+        Channel(id=1, topic=topic, message_encoding="json", metadata={}, schema_id=1).write(builder)
+    DataEnd(data_section_crc=0).write(builder)
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(builder)
+    path.write_bytes(b"\x89MCAP0\r\n" + builder.end() + b"\x89MCAP0\r\n")
+    return path
+
+
+def huge_log_time(path: Path) -> Path:
     with path.open("wb") as f:
-        w = Writer(f, use_chunking=False)
+        w = Writer(f, enable_data_crcs=True)
         w.start()
         sid = w.register_schema("bas_acc.Gap", "jsonschema", json_schema(TOPICS["/acc/gap"]))
         cid = w.register_channel("/acc/gap", "json", sid)
+        w.add_message(cid, 2**63 + 5, b'{"t":0.0,"D":30.0,"time_headway":3.0,"h":12.0}', 0)
         w.finish()
-    data = path.read_bytes()
-    # a second channel record with the same id and another topic, right after the first
-    with path.open("rb") as f:
-        reader = make_reader(f)
-        assert reader.get_summary().channels[cid].topic == "/acc/gap"
-    topic = b"/ego/state"
-    body = struct.pack("<HHI", cid, sid, len(topic)) + topic + struct.pack("<I", 4) + b"json"
-    body += struct.pack("<I", 0)
-    record = struct.pack("<BQ", 0x04, len(body)) + body
-    first = data.index(b"/acc/gap") - 8 - 9  # the channel record: opcode, length, ids, topic
-    end = first + 9 + struct.unpack_from("<Q", data, first + 1)[0]
-    path.write_bytes(data[:end] + record + data[end:])
     return path
 
 
@@ -160,6 +164,11 @@ HOSTILE: list[tuple[str, Callable[[Path], Path], list[str]]] = [
      ["channel id 1 is defined twice, differently"]),
     ("a message before its channel", lambda d: message_before_channel(d / "f.mcap"),
      ["message on channel 1 before its channel record"]),
+    ("a log time beyond 2**63 ns", lambda d: huge_log_time(d / "f.mcap"),
+     ["log time 9223372036854775813 ns"]),
+    ("a schema type that is an object", lambda d: foreign_log(d / "f.mcap", schema=schema_for(
+        "/acc/gap", {**GAP_WRONG, "D": {"type": {"x": 1}}})),
+     ["/acc/gap schema declares 'D' as any"]),
     ("a run configuration with a text tau_d", lambda d: foreign_log(
         d / "f.mcap", config={"tau_d": "1.8", "dt": 0.1, "duration": 1.9}),
      ["the run configuration has tau_d='1.8'"]),

@@ -222,3 +222,13 @@ def test_a_damaged_chunk_before_a_cut_is_still_corruption(pid20, tmp_path):
     bad.write_bytes(bytes(data))
     with pytest.raises(CorruptLogError, match=f"chunk record at byte {chunk.offset}"):
         read_log(bad)
+
+
+def test_damage_that_looks_like_bad_content_is_blamed_on_the_bytes(pid20, tmp_path):
+    """The first chunk's opcode turned into a message index: its schema and channel records
+    are skipped, so the next chunk's messages come before any channel. The data-section CRC
+    shows the bytes were damaged, and that is what is reported."""
+    first = records(pid20, Opcode.CHUNK)[0]
+    bad = damaged(pid20, tmp_path, first.offset, xor=Opcode.CHUNK ^ Opcode.MESSAGE_INDEX)
+    with pytest.raises(CorruptLogError, match=r"corrupt data section .* CRC mismatch"):
+        read_log(bad)
