@@ -31,16 +31,19 @@ def test_kill_mid_chunk_loses_less_than_a_second(tmp_path):
     lost = t_kill - log.duration_s
     assert 0.0 <= lost < 1.0
     assert log.counts["/scene"] == 71
-    # the killed writer left its last chunk open with the placeholder length 2**64 - 1
+    # the file is whole records up to the kill, then at most the open chunk's header (its
+    # placeholder length 2**64 - 1), depending on whether the writer had flushed it
     data = out.read_bytes()
     offsets, off = [], 8
-    while True:
+    while off + 9 <= len(data):
         op, length = struct.unpack_from("<BQ", data, off)
         if length == 2**64 - 1:
             assert op == 0x06 and off == len(data) - 53  # the open chunk's header, nothing more
             break
         offsets.append((off, op))
         off += 9 + length
+    else:
+        assert off == len(data)  # it ends on a record boundary
     # a damaged byte inside an earlier chunk of the same killed file is corruption, not a cut
     chunk = [o for o, op in offsets if op == 0x06][3]
     damaged = bytearray(data)
