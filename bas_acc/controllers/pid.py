@@ -14,6 +14,7 @@ from __future__ import annotations
 from bas_acc.controllers._common import check_positive
 from bas_acc.controllers.base import Command, Observation, no_barrier_state
 from bas_acc.controllers.pidb import K2, parse_gains
+from bas_acc.controllers.pidb_step import pid_force_rate, trapezoidal_integral
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import PAPER_VEHICLE, VehicleParams, acceleration
 
@@ -81,14 +82,12 @@ class PID:
         """Return the command for the next ``dt`` [s]."""
         obs = observation
         e = obs.v_f - self.v_d
-        interval = obs.t - self._t
-        if interval > 0.0:
-            self.integral_e += 0.5 * (self._e + e) * interval
+        self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, obs.t - self._t)
         self._e = e
         self._t = obs.t
         self._h = None if obs.D is None else obs.D - self.tau_d * obs.v_f
         KP, KI, KD = self.gains
-        u = -(KP * e + KI * self.integral_e + KD * obs.a_f)
+        u = pid_force_rate(e, self.integral_e, obs.a_f, KP, KI, KD)
         F_next = obs.F + u * dt
         return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
 

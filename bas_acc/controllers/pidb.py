@@ -22,12 +22,15 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
-from bas_acc.controllers._common import (
-    check_finite,
-    check_positive,
-    integrate_reciprocal_barrier,
-)
+from bas_acc.controllers._common import check_finite, check_positive
 from bas_acc.controllers.base import Command, Observation
+from bas_acc.controllers.pidb_step import (
+    advance_barrier_state,
+    emergency_force,
+    integrate_reciprocal_barrier,
+    pidb_force_rate,
+    trapezoidal_integral,
+)
 from bas_acc.core.gains import K1, K2
 from bas_acc.core.gains import parse_gains as _core_parse_gains
 from bas_acc.errors import ConfigError
@@ -169,7 +172,7 @@ class PIDB:
         the road was free at reset); a number is used as is (>= 0).
     barrier_mode : BarrierMode or str
         ``"integrated"`` (default): z is integrated between samples (see
-        :func:`~bas_acc.controllers._common.integrate_reciprocal_barrier`) from
+        :func:`~bas_acc.controllers.pidb_step.integrate_reciprocal_barrier`) from
         :math:`z(0) = \beta(x_0) - \beta_0`; ``"computed"``: :math:`z = 1/h - \beta_0`.
     params : VehicleParams
         Follower parameters (for the logged acceleration and the force bounds).
@@ -187,9 +190,10 @@ class PIDB:
         Deceleration [m/s²] commanded when the barrier state diverges or h <= 0.
     sample_hold_compensation : bool
         If True (default), the barrier feedback uses z predicted half a step ahead
-        (see :meth:`_z_feedback`). The paper's law is continuous-time; held over
-        dt = 0.01 s with K1 its near-boundary equilibrium (h ≈ 0.08 m, a mode near
-        90 rad/s) goes unstable and h < 0 at t ≈ 15 s. False gives the plain law.
+        (see :func:`~bas_acc.controllers.pidb_step.pidb_force_rate`). The paper's
+        law is continuous-time; held over dt = 0.01 s with K1 its near-boundary
+        equilibrium (h ≈ 0.08 m, a mode near 90 rad/s) goes unstable and h < 0 at
+        t ≈ 15 s. False gives the plain law.
 
     Notes
     -----
@@ -369,8 +373,7 @@ class PIDB:
         obs = observation
         interval = obs.t - self._t
         e = obs.v_f - self.v_d
-        if interval > 0.0:
-            self.integral_e += 0.5 * (self._e + e) * interval
+        self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, interval)
         self._e = e
         self._t = obs.t
 
@@ -392,28 +395,31 @@ class PIDB:
             else:
                 h = self._safety(obs.D, obs)
                 hdot = self._lf_h(obs)
-            if not h > 0.0:
-                self.diverged = True
-            elif self.barrier_mode is BarrierMode.COMPUTED:
-                self._y = h
-            elif not self.diverged and interval > 0.0:
-                self._y = integrate_reciprocal_barrier(
-                    self._y, self._h, h, self._hdot, hdot, interval, self.gamma
-                )
+            y = advance_barrier_state(
+                self._y, self._h, h, self._hdot, hdot, interval, self.gamma,
+                self.barrier_mode is BarrierMode.COMPUTED, self.diverged,
+            )  # fmt: skip
+            self._y = y
             self._h = h
             self._hdot = hdot
-            y = self._y
-            if self.diverged or not (y > 0.0 and math.isfinite(y)):
+            if y > 0.0:
+                self._z = 1.0 / y - self.beta0
+            else:  # NaN: diverged
                 self.diverged = True
                 self._z = None
-            else:
-                self._z = 1.0 / y - self.beta0
         if self.diverged or self.recovering:
             return self._emergency(obs, dt)
 
         KP, KI, KD, KB = self.gains
-        z = self._z_feedback(dt)
-        u = -(KP * e + KI * self.integral_e + KD * obs.a_f + KB * z)
+        z = self._z
+        compensate = self.sample_hold_compensation
+        if not self._has_lead or z is None:  # free road: z = −β0 (h → ∞), nothing to predict
+            z = -self.beta0
+            compensate = False
+        u = pidb_force_rate(
+            e, self.integral_e, obs.a_f, z, self._y, self._h, self._hdot, dt,
+            KP, KI, KD, KB, self.gamma, self.beta0, compensate,
+        )  # fmt: skip
 
         saturated = False
         if self.force_bounds is not None:
@@ -427,23 +433,6 @@ class PIDB:
             self.diverged = True
             return self._emergency(obs, dt)
         return Command(u, F_next, acceleration(obs.v_f, F_next, self.params), saturated)
-
-    def _z_feedback(self, dt: float) -> float:
-        """Barrier state used in the feedback: z at t, or predicted to t + dt/2.
-
-        With ``sample_hold_compensation`` the ZOH's average delay of dt/2 is
-        compensated by one explicit half step of the reciprocal BaS ODE
-        (``y + dt/2·ẏ``, at most halving y); on a free road z = −β0.
-        """
-        if not self._has_lead or self._z is None:
-            return -self.beta0
-        if not self.sample_hold_compensation:
-            return self._z
-        y, h = self._y, self._h
-        y_mid = y + 0.5 * dt * (self._hdot + self.gamma * y * (1.0 - y / h))
-        if y_mid < 0.5 * y:
-            y_mid = 0.5 * y
-        return 1.0 / y_mid - self.beta0
 
     def _bounded(
         self, obs: Observation, u: float, interval: float, dt: float
@@ -499,10 +488,7 @@ class PIDB:
     def _emergency(self, obs: Observation, dt: float) -> Command:
         """Finite fallback command: brake at ``emergency_decel`` (hold if stopped)."""
         p = self.params
-        if obs.v_f > 0.0:
-            F_target = -p.M * self.emergency_decel
-        else:
-            F_target = min(obs.F, 0.0)
+        F_target = emergency_force(obs.v_f, obs.F, p.M, self.emergency_decel)
         fb = self.force_bounds
         if fb is not None:  # stay strictly inside the bounds (the barriers need g > 0)
             F_target = max(F_target, fb.F_min + 1e-3 * (fb.F_max - fb.F_min))

@@ -1,4 +1,4 @@
-"""make_controller, the Controller protocol, and the BaS integrator on its own."""
+"""make_controller and the Controller protocol."""
 
 from __future__ import annotations
 
@@ -6,8 +6,6 @@ import math
 import re
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from bas_acc.controllers import (
     CBFQP,
@@ -19,7 +17,6 @@ from bas_acc.controllers import (
     Observation,
     make_controller,
 )
-from bas_acc.controllers._common import integrate_reciprocal_barrier
 from bas_acc.errors import ConfigError
 from bas_acc.vehicle import resistance
 
@@ -83,41 +80,6 @@ def test_observer_commands_nothing():
     cmd = c.step(obs, 0.01)
     assert (cmd.u, cmd.F, cmd.a_cmd) == (0.0, 900.0, 0.3)
     assert c.internal_state() == {"z": None, "beta": None}
-
-
-# ---------------------------------------------------------------- the integrator
-@settings(max_examples=200, deadline=None)
-@given(
-    h0=st.floats(0.5, 500.0),
-    hd0=st.floats(-20.0, 20.0),
-    hd1=st.floats(-20.0, 20.0),
-    gamma=st.floats(0.05, 20.0),
-)
-def test_reciprocal_bas_follows_the_barrier(h0, hd0, hd1, gamma):
-    """y = h solves the interpolated BaS ODE, so starting on it, RK4 stays on it."""
-    dt = 0.01
-    h1 = h0 + 0.5 * dt * (hd0 + hd1)
-    y1 = integrate_reciprocal_barrier(h0, h0, h1, hd0, hd1, dt, gamma)
-    assert y1 == pytest.approx(h1, rel=1e-5)  # one RK4 step, γ·dt up to 0.2
-
-
-def test_reciprocal_bas_converges_from_a_wrong_start_at_rate_gamma():
-    """Off the barrier, with h constant: ẏ = γ y (1 − y/h), a logistic; closed form below."""
-    h, gamma, y0, T = 2.0, 1.0, 1.0, 1.0
-    y = y0
-    for _ in range(100):
-        y = integrate_reciprocal_barrier(y, h, h, 0.0, 0.0, T / 100, gamma)
-    exact = h / (1.0 + (h / y0 - 1.0) * math.exp(-gamma * T))
-    assert y == pytest.approx(exact, rel=1e-9)
-
-
-def test_reciprocal_bas_substeps_when_stiff():
-    """y far above a tiny h is stiff (Jacobian −γ(2y/h − 1)); sub-steps keep it stable."""
-    h, gamma = 0.01, 1.0
-    y = integrate_reciprocal_barrier(10.0, h, h, 0.0, 0.0, 0.01, gamma)
-    # logistic closed form
-    exact = h / (1.0 + (h / 10.0 - 1.0) * math.exp(-gamma * 0.01))
-    assert y == pytest.approx(exact, rel=1e-4)
 
 
 @pytest.mark.parametrize("name", ["pidb", "pid", "cbf-qp", "idm"])
