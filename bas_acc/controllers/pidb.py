@@ -367,6 +367,16 @@ class PIDB:
         self._beta0_pending = self._beta0_initial
         self._reset_state(observation)
 
+    @property
+    def beta0_is_initial(self) -> bool:
+        r"""Whether :math:`\beta_0 = \beta(x_0)` is taken at :meth:`reset` (``beta0="initial"``).
+
+        Then :attr:`beta0` is 0 until the first lead seen with h > 0 after a reset
+        and 1/h of that observation from then on; otherwise it is the constructor's
+        value (or :func:`paper_beta0`) throughout.
+        """
+        return self._beta0_initial
+
     # ------------------------------------------------------------------ step
     def step(self, observation: Observation, dt: float) -> Command:
         """Return the command for the next ``dt`` [s] (``u`` [N/s] held over the step)."""

@@ -37,6 +37,14 @@ def test_default_beta0_is_one_over_tau_vd():
     assert PIDB().beta0 == pytest.approx(1 / 39.6, rel=1e-15)
 
 
+def test_beta0_initial_is_taken_at_reset_and_says_so():
+    c = PIDB(beta0="initial")
+    assert c.beta0_is_initial
+    assert not PIDB().beta0_is_initial and not PIDB(beta0=0.0).beta0_is_initial
+    c.reset(Observation(t=0.0, v_f=18.0, a_f=0.0, F=300.0, D=150.0, v_l=10.0, a_l=0.0, lead_id="l"))
+    assert c.beta0 == pytest.approx(1 / (150.0 - 1.8 * 18.0), rel=1e-15)  # β(x0) = 1/h(x0)
+
+
 # ---------------------------------------------------------------- paper scenario
 @pytest.mark.parametrize("gains", ["K1", "K2"])
 def test_paper_scenario_stays_safe_throughout(closed_loop, gains):
