@@ -4,6 +4,11 @@ The follower obeys ``M·v̇ = F − f0 − f1·v − f2·v²`` with the wheel fo
 itself a state, driven by the control ``u = Ḟ``. Every world integrates the
 follower with :func:`step_follower`, so the analytic and SUMO worlds share one
 model and differ only in how the lead moves and how the gap is measured.
+
+:func:`resistance`, :func:`acceleration` and :func:`step_follower` are plain float
+arithmetic on ``params.M``, ``params.f0``, ``params.f1`` and ``params.f2``: the Monte
+Carlo kernel of :mod:`bas_acc.cosim.vectorized` compiles these same functions with
+numba, passing a named tuple with those four fields for ``params``. Keep them so.
 """
 
 from __future__ import annotations
@@ -80,7 +85,9 @@ def step_follower(
     """Integrate the follower over ``dt`` [s] with constant force rate ``u`` [N/s] (RK4).
 
     The speed is not allowed to become negative: a vehicle that would roll
-    backwards stops, and its force is kept (as a brake holding it).
+    backwards stops, and its force is kept (as a brake holding it). ``params``
+    may be anything with float fields ``M``, ``f0``, ``f1``, ``f2`` (see the module
+    docstring).
     """
     M, f0, f1, f2 = params.M, params.f0, params.f1, params.f2
     x0, v0, F0 = state

@@ -3,36 +3,50 @@
 :func:`simulate_batch` integrates PIDB or PID in the analytic world for many
 seeds at once and agrees with :func:`bas_acc.cosim.loop.simulate` (with
 :class:`~bas_acc.cosim.analytic.AnalyticWorld` and the same controller) step by
-step: it repeats the loop's order of operations and the same floating-point
-expressions (PIDB's reciprocal-barrier integrator with its sub-step rule, the
-half-step z prediction, the trapezoidal integral, the follower's RK4, the
-collision and divergence rules). The lead does not depend on the follower, so
-its trajectory is taken once from the world itself; the disturbances come from
+step: it repeats the loop's order of operations (the collision and divergence
+rules included) and calls the functions the controllers and the loop call for the
+math, the per-step functions of :mod:`bas_acc.controllers.pidb_step` (trapezoidal
+integral, reciprocal-barrier integrator with its sub-step rule, half-step z
+prediction, PID and PIDB laws, emergency braking) and the follower model of
+:mod:`bas_acc.vehicle` (RK4). The lead does not depend on the follower, so its
+trajectory is taken once from the world itself; the disturbances come from
 :func:`bas_acc.disturbances.realize` (bit-identical to ``sample``).
 
 The kernel is one plain Python function that advances all realizations
 ("lanes") of a chunk together, step by step, so the CPU overlaps their
 independent chains of divisions; it is compiled with numba when installed
-(about 100× the one-run loop, 200× the uncompiled kernel) and runs as is
-otherwise. The next chunk's disturbances are realized in a helper thread while
-the compiled kernel runs without the GIL.
+(about 100× the one-run loop, 200× the uncompiled kernel), together with those
+functions, and runs as is otherwise. The next chunk's disturbances are realized
+in a helper thread while the compiled kernel runs without the GIL.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import inspect
 import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from bas_acc.config import ControllerKind, RunConfig, WorldKind
+from bas_acc.controllers.pidb_step import (
+    SCALAR_FUNCTIONS,
+    advance_barrier_state,
+    emergency_force,
+    pid_force_rate,
+    pidb_force_rate,
+    trapezoidal_integral,
+)
 from bas_acc.errors import ConfigError
+from bas_acc.vehicle import FollowerState, acceleration, resistance, step_follower
 
 __all__ = ["REASONS", "BatchResult", "supports", "lead_trajectory", "simulate_batch"]
 
@@ -94,7 +108,6 @@ def _lead_trajectory(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     from bas_acc.config import make_run_config
     from bas_acc.cosim.run import build_world
-    from bas_acc.vehicle import FollowerState
 
     world = build_world(make_run_config(world="analytic", initial=initial, lead=lead, dt=dt))
     x, v = np.empty(n + 1), np.empty(n + 1)
@@ -113,71 +126,21 @@ def _lead_trajectory(
 
 
 # ------------------------------------------------------------------------ the kernel
-# Plain Python on floats, written exactly as PIDB/PID, the loop, step_follower and
-# integrate_reciprocal_barrier: numba compiles it without fastmath, so every
-# operation (and its order) is the same IEEE arithmetic as the one-run loop. The
-# copies live here rather than being imported because numba's on-disk cache only
-# watches this file: a kernel compiled against another module's function would go
-# stale when that module changes. tests/cosim/test_vectorized.py checks the two stay
-# equal bit for bit.
+# The kernel holds the loop's order of operations (bas_acc.cosim.loop.simulate with
+# the analytic world) and calls the very functions the one-run loop calls for the
+# math: the controllers' per-step functions (bas_acc.controllers.pidb_step) and the
+# follower model (bas_acc.vehicle). numba compiles those same functions, without
+# fastmath, so every operation (and its order) is the same IEEE arithmetic as the
+# one-run loop; tests/cosim/test_vectorized.py checks the two agree bit for bit.
 
 
-def _reciprocal_barrier(
-    y: float, h0: float, h1: float, hdot0: float, hdot1: float, dt: float, gamma: float
-) -> float:
-    m0 = hdot0 * dt
-    m1 = hdot1 * dt
-    h_low = h0 if h0 < h1 else h1
-    stiffness = abs(gamma * (1.0 - 2.0 * y / h_low)) * dt
-    swing = abs(m1 - m0) / h_low
-    if not math.isfinite(stiffness + swing):
-        return math.nan
-    if stiffness < 0.5 and swing < 0.02:
-        h_mid = 0.5 * (h0 + h1) + 0.125 * (m0 - m1)
-        if h_mid <= 0.0:
-            h_mid = 0.5 * (h0 + h1)
-        hd_mid = (1.5 * (h1 - h0) - 0.25 * (m0 + m1)) / dt
-        k1 = hdot0 + gamma * y * (1.0 - y / h0)
-        y2 = y + 0.5 * dt * k1
-        k2 = hd_mid + gamma * y2 * (1.0 - y2 / h_mid)
-        y3 = y + 0.5 * dt * k2
-        k3 = hd_mid + gamma * y3 * (1.0 - y3 / h_mid)
-        y4 = y + dt * k3
-        k4 = hdot1 + gamma * y4 * (1.0 - y4 / h1)
-        return y + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    n = min(1000, int(max(stiffness / 0.5, swing / 0.02)) + 1)
-    ds = 1.0 / n
-    hs = ds * dt
-    inv_dt = 1.0 / dt
-    s = 0.0
-    for _ in range(n):
-        k1 = _rb_rhs(y, s, h0, h1, m0, m1, inv_dt, gamma)
-        k2 = _rb_rhs(y + 0.5 * hs * k1, s + 0.5 * ds, h0, h1, m0, m1, inv_dt, gamma)
-        k3 = _rb_rhs(y + 0.5 * hs * k2, s + 0.5 * ds, h0, h1, m0, m1, inv_dt, gamma)
-        k4 = _rb_rhs(y + hs * k3, s + ds, h0, h1, m0, m1, inv_dt, gamma)
-        y = y + hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        s += ds
-    return y
+class _VehicleParams(NamedTuple):
+    """``VehicleParams`` as the compiled kernel passes it to the follower model."""
 
-
-def _rb_rhs(
-    yv: float, s: float, h0: float, h1: float, m0: float, m1: float, inv_dt: float, gamma: float
-) -> float:
-    s2 = s * s
-    s3 = s2 * s
-    h = (
-        (2 * s3 - 3 * s2 + 1) * h0
-        + (s3 - 2 * s2 + s) * m0
-        + (3 * s2 - 2 * s3) * h1
-        + (s3 - s2) * m1
-    )
-    if h <= 0.0:
-        h = (1.0 - s) * h0 + s * h1
-    hd = (
-        (6 * s2 - 6 * s) * h0 + (3 * s2 - 4 * s + 1) * m0 + (6 * s - 6 * s2) * h1
-        + (3 * s2 - 2 * s) * m1
-    ) * inv_dt  # fmt: skip
-    return hd + gamma * yv * (1.0 - yv / h)
+    M: float  # [kg]
+    f0: float  # [N]
+    f1: float  # [N·s/m]
+    f2: float  # [N·s²/m²]
 
 
 # columns of the per-lane float state
@@ -203,7 +166,7 @@ def _kernel(
     with the next lane's: about 3× one lane at a time.
     """
     KP, KI, KD, KB = gains[0], gains[1], gains[2], gains[3]
-    h2 = 0.5 * dt
+    params = _VehicleParams(M, f0, f1, f2)
     lanes = d_u.shape[1]
     S = np.empty((lanes, 15))
     I = np.zeros((lanes, 4), np.int64)  # noqa: E741
@@ -211,8 +174,8 @@ def _kernel(
     for r in range(lanes):
         # ---- world.reset and controller.reset
         v = v0
-        F = f0 + f1 * v0 + f2 * v0 * v0
-        a = (F - (f0 + f1 * v + f2 * v * v)) / M
+        F = resistance(v0, params)
+        a = acceleration(v, F, params)
         D = x_l[0] - 0.0
         v_o, D_o = v + d_v[0, r], D + d_D[0, r]
         hc = D_o - tau_d * v_o
@@ -234,58 +197,39 @@ def _kernel(
             hc, hdot_c, y, zc = S[r, _HC], S[r, _HD], S[r, _Y], S[r, _ZC]
             ended, diverged, recovering = I[r, _END] != 0, I[r, _DIV] != 0, I[r, _REC] != 0
             v_o, D_o = v + d_v[k, r], D + d_D[k, r]
-            # ---- controller.step
+            # ---- controller.step (PID.step, PIDB.step)
             interval = t - t_prev
             e = v_o - v_d
-            if interval > 0.0:
-                ie += 0.5 * (e_prev + e) * interval
+            ie = trapezoidal_integral(ie, e_prev, e, interval)
             e_prev = e
             t_prev = t
             if not pidb:
-                cmd = -(KP * e + KI * ie + KD * a)
+                cmd = pid_force_rate(e, ie, a, KP, KI, KD)
             else:
-                emergency = False
-                if recovering and D_o - tau_d * v_o > 0.0:  # _start_lead
-                    hc = D_o - tau_d * v_o
-                    hdot_c = v_l[k] - v_o - tau_d * a
-                    y = hc
-                    zc = 1.0 / hc - beta0
-                    diverged = False
-                    recovering = False
-                elif recovering:
-                    emergency = True
-                else:
-                    hn = D_o - tau_d * v_o
-                    hdot_n = v_l[k] - v_o - tau_d * a
-                    if not hn > 0.0:
-                        diverged = True
-                    elif computed:
-                        y = hn
-                    elif not diverged and interval > 0.0:
-                        y = _reciprocal_barrier(y, hc, hn, hdot_c, hdot_n, interval, gamma)
-                    hc = hn
-                    hdot_c = hdot_n
-                    if diverged or not (y > 0.0 and math.isfinite(y)):
+                hn = D_o - tau_d * v_o  # PIDB._safety
+                hdot_n = v_l[k] - v_o - tau_d * a  # PIDB._lf_h
+                if recovering and hn > 0.0:  # PIDB._start_lead: a fresh barrier state
+                    hc, hdot_c, y, zc = hn, hdot_n, hn, 1.0 / hn - beta0
+                    diverged = recovering = False
+                elif not recovering:
+                    y = advance_barrier_state(
+                        y, hc, hn, hdot_c, hdot_n, interval, gamma, computed, diverged
+                    )
+                    hc, hdot_c = hn, hdot_n
+                    if y > 0.0:
+                        zc = 1.0 / y - beta0
+                    else:  # NaN: diverged
                         diverged = True
                         zc = math.nan
-                    else:
-                        zc = 1.0 / y - beta0
-                if diverged or recovering:
-                    emergency = True
+                emergency = diverged or recovering
                 if not emergency:
-                    zf = zc
-                    if compensate:
-                        y_mid = y + 0.5 * dt * (hdot_c + gamma * y * (1.0 - y / hc))
-                        if y_mid < 0.5 * y:
-                            y_mid = 0.5 * y
-                        zf = 1.0 / y_mid - beta0
-                    cmd = -(KP * e + KI * ie + KD * a + KB * zf)
+                    cmd = pidb_force_rate(
+                        e, ie, a, zc, y, hc, hdot_c, dt, KP, KI, KD, KB, gamma, beta0, compensate
+                    )
                     if not math.isfinite(F + cmd * dt):
-                        diverged = True
-                        emergency = True
+                        diverged = emergency = True
                 if emergency:
-                    F_target = -M * emergency_decel if v_o > 0.0 else min(F, 0.0)
-                    cmd = (F_target - F) / dt
+                    cmd = (emergency_force(v_o, F, M, emergency_decel) - F) / dt
             u = cmd + d_u[k, r]
             # ---- the loop's record of this step
             h = D - tau_d * v
@@ -310,21 +254,7 @@ def _kernel(
             elif k >= n_steps:
                 why = 0
             else:
-                # ---- step_follower (RK4, u held over dt)
-                k1v = (F - f0 - f1 * v - f2 * v * v) / M
-                vb = v + h2 * k1v
-                Fh = F + h2 * u
-                k2v = (Fh - f0 - f1 * vb - f2 * vb * vb) / M
-                vc = v + h2 * k2v
-                k3v = (Fh - f0 - f1 * vc - f2 * vc * vc) / M
-                vd = v + dt * k3v
-                Fd = F + dt * u
-                k4v = (Fd - f0 - f1 * vd - f2 * vd * vd) / M
-                x1 = x_f + dt / 6.0 * (v + 2 * vb + 2 * vc + vd)
-                v1 = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-                F1 = F + dt * u
-                if v1 < 0.0:
-                    v1 = 0.0
+                x1, v1, F1 = step_follower(FollowerState(x_f, v, F), u, dt, params)
                 if not (math.isfinite(v1) and math.isfinite(x1) and math.isfinite(F1)):
                     why = 3
             if why >= 0:  # this lane's run ends at step k
@@ -334,7 +264,7 @@ def _kernel(
             # ---- world.step and observe
             D1 = x_l[k + 1] - x1
             S[r, _X], S[r, _V], S[r, _F], S[r, _D] = x1, v1, F1, D1
-            S[r, _A] = (F1 - (f0 + f1 * v1 + f2 * v1 * v1)) / M
+            S[r, _A] = acceleration(v1, F1, params)
             S[r, _IE], S[r, _TP], S[r, _EP] = ie, t_prev, e_prev
             S[r, _HC], S[r, _HD], S[r, _Y], S[r, _ZC] = hc, hdot_c, y, zc
             I[r, _END] = 1 if D1 <= 0.0 else 0
@@ -346,6 +276,14 @@ def _kernel(
             break
 
 
+#: The functions the kernel reaches besides itself: compiled with it, and the text of
+#: their modules keys its on-disk cache.
+_SHARED_MATH: tuple[Callable[..., Any], ...] = (
+    *SCALAR_FUNCTIONS,
+    resistance,
+    acceleration,
+    step_follower,
+)
 _COMPILED: dict[str, Callable[..., None]] = {}
 
 
@@ -356,22 +294,46 @@ def _compiled_kernel(use_numba: bool | None) -> tuple[Callable[..., None], bool]
     if "numba" not in _COMPILED:
         try:
             import numba
+            from numba.extending import register_jitable
         except ImportError:
             if use_numba:
                 raise ConfigError("numba is not installed: pip install numba") from None
             return _kernel, False
-        opts = dict(cache=True, nogil=True, error_model="numpy")
-        jit = numba.njit(**opts)
-        g = globals()
-        rb_rhs = jit(_rb_rhs)
-        g_backup = (g["_rb_rhs"], g["_reciprocal_barrier"])
-        try:  # the jitted functions resolve their callees from module globals at compile time
-            g["_rb_rhs"] = rb_rhs
-            g["_reciprocal_barrier"] = jit(_reciprocal_barrier)
-            _COMPILED["numba"] = numba.njit(_SIGNATURE, **opts)(_kernel)
-        finally:
-            g["_rb_rhs"], g["_reciprocal_barrier"] = g_backup
+        opts = dict(nogil=True, error_model="numpy")
+        for fn in _SHARED_MATH:  # the kernel calls them by name; numba compiles them with it
+            register_jitable(**opts)(fn)
+        kernel = numba.njit(**opts)(_kernel)
+        _cache_on_disk(kernel, _SHARED_MATH)
+        kernel.compile(_SIGNATURE)
+        kernel.disable_compile()
+        _COMPILED["numba"] = kernel
     return _COMPILED["numba"], True
+
+
+def _cache_on_disk(kernel: Any, callees: Sequence[Callable[..., Any]]) -> None:
+    """Give ``kernel`` numba's on-disk cache, keyed also on the source of its callees' modules.
+
+    numba keys a cache entry on the text of the kernel's own file only, yet the
+    callees' code is compiled into the entry, so an edit of their module alone
+    would load a stale kernel (numba issue 1833). The key here adds a hash of
+    those modules. Without a readable source, or if numba's cache class moved,
+    the kernel is compiled in memory, once per process.
+    """
+    digest = hashlib.sha256()
+    try:
+        from numba.core.caching import FunctionCache
+
+        for path in sorted({inspect.getfile(fn) for fn in callees}):
+            digest.update(Path(path).read_bytes())
+    except (ImportError, OSError, TypeError):
+        return
+    key = digest.hexdigest()
+
+    class _KeyedCache(FunctionCache):  # type: ignore[misc, valid-type]
+        def _index_key(self, sig: Any, codegen: Any) -> tuple:
+            return (*super()._index_key(sig, codegen), key)
+
+    kernel._cache = _KeyedCache(kernel.py_func)
 
 
 _SIGNATURE = (
@@ -392,7 +354,7 @@ def _controller_parameters(cfg: RunConfig) -> dict[str, Any]:
     p = ctrl.params
     out: dict[str, Any] = dict(v_d=ctrl.v_d, tau_d=ctrl.tau_d, M=p.M, f0=p.f0, f1=p.f1, f2=p.f2)
     if isinstance(ctrl, PIDB):
-        if ctrl.force_bounds is not None or ctrl.braking_decel is not None or ctrl._beta0_initial:
+        if ctrl.force_bounds is not None or ctrl.braking_decel is not None or ctrl.beta0_is_initial:
             raise ConfigError("simulate_batch runs PIDB without force bounds, braking_decel "
                               "or beta0='initial'")  # fmt: skip
         out.update(pidb=True, gains=np.array(ctrl.gains, dtype=np.float64), gamma=ctrl.gamma,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -136,3 +138,28 @@ def test_unsupported_configs_are_named():
     with pytest.raises(ConfigError, match="seeds must not be empty"):
         simulate_batch(_cfg("pid", "K2"), ())
     assert REASONS[0] == "duration"
+
+
+@pytest.mark.slow  # three numba compiles in fresh processes: about 10-20 s
+def test_compiled_kernel_cache_follows_an_edit_of_a_callee_module(tmp_path):
+    """numba keys its on-disk cache on the kernel's own file (numba issue 1833); the kernel
+    calls functions of other modules, so its cache key also covers their source."""
+    (tmp_path / "callee.py").write_text("def f():\n    return 1\n")
+    (tmp_path / "caller.py").write_text("from callee import f\n\n\ndef g():\n    return f()\n")
+    script = (
+        f"import sys; sys.path.insert(0, {str(tmp_path)!r})\n"
+        "import numba\nfrom numba.extending import register_jitable\nimport callee, caller\n"
+        "from bas_acc.cosim.vectorized import _cache_on_disk\n"
+        "register_jitable(callee.f)\nk = numba.njit(caller.g)\n_cache_on_disk(k, [callee.f])\n"
+        "k.compile('int64()')\nprint(k(), sum(k.stats.cache_hits.values()))\n"
+    )
+
+    def run() -> str:
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             check=True, cwd=tmp_path)  # fmt: skip
+        return out.stdout.strip()
+
+    assert run() == "1 0"  # compiled and saved
+    assert run() == "1 1"  # loaded from the cache
+    (tmp_path / "callee.py").write_text("def f():\n    return 2\n")  # caller.py unchanged
+    assert run() == "2 0"  # numba alone would load the stale "1"
