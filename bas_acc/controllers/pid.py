@@ -80,16 +80,16 @@ class PID:
 
     def step(self, observation: Observation, dt: float) -> Command:
         """Return the command for the next ``dt`` [s]."""
-        obs = observation
-        e = obs.v_f - self.v_d
-        self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, obs.t - self._t)
+        t, v_f, a_f, F, D, _, _, _ = observation  # fields read once (the hot path)
+        e = v_f - self.v_d
+        self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, t - self._t)
         self._e = e
-        self._t = obs.t
-        self._h = None if obs.D is None else obs.D - self.tau_d * obs.v_f
+        self._t = t
+        self._h = None if D is None else D - self.tau_d * v_f
         KP, KI, KD = self.gains
-        u = pid_force_rate(e, self.integral_e, obs.a_f, KP, KI, KD)
-        F_next = obs.F + u * dt
-        return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
+        u = pid_force_rate(e, self.integral_e, a_f, KP, KI, KD)
+        F_next = F + u * dt
+        return Command(u, F_next, acceleration(v_f, F_next, self.params))  # positional: faster
 
     barrier_state = no_barrier_state
 

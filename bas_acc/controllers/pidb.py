@@ -25,7 +25,6 @@ from enum import StrEnum
 from bas_acc.controllers._common import check_finite, check_positive
 from bas_acc.controllers.base import Command, Observation
 from bas_acc.controllers.pidb_step import (
-    advance_barrier_state,
     emergency_force,
     integrate_reciprocal_barrier,
     pidb_force_rate,
@@ -381,40 +380,39 @@ class PIDB:
     def step(self, observation: Observation, dt: float) -> Command:
         """Return the command for the next ``dt`` [s] (``u`` [N/s] held over the step)."""
         obs = observation
-        interval = obs.t - self._t
-        e = obs.v_f - self.v_d
+        t, v_f, a_f, F, D, v_l, _, lead_id = obs  # fields read once (the hot path)
+        interval = t - self._t
+        e = v_f - self.v_d
         self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, interval)
         self._e = e
-        self._t = obs.t
+        self._t = t
 
         # ---- barrier state of the headway constraint
         if (
-            obs.lead_id != self._lead_id
-            or (obs.D is None) == self._has_lead
-            or (self.recovering and self._safety(obs.D, obs) > 0.0)  # type: ignore[arg-type]
+            lead_id != self._lead_id
+            or (D is None) == self._has_lead
+            or (self.recovering and self._safety(D, obs) > 0.0)  # type: ignore[arg-type]
         ):
             self._start_lead(obs)
         elif self.recovering:
             pass
-        elif obs.D is not None:
+        elif D is not None:
             if self.braking_decel is None:  # _safety and _lf_h written out (the hot path)
-                h = obs.D - self.tau_d * obs.v_f
-                hdot = (
-                    (obs.v_l if obs.v_l is not None else obs.v_f) - obs.v_f - self.tau_d * obs.a_f
-                )
+                h = D - self.tau_d * v_f
+                hdot = (v_l if v_l is not None else v_f) - v_f - self.tau_d * a_f
             else:
-                h = self._safety(obs.D, obs)
+                h = self._safety(D, obs)
                 hdot = self._lf_h(obs)
-            y = advance_barrier_state(
+            y = integrate_reciprocal_barrier(
                 self._y, self._h, h, self._hdot, hdot, interval, self.gamma,
                 self.barrier_mode is BarrierMode.COMPUTED, self.diverged,
             )  # fmt: skip
             self._y = y
             self._h = h
             self._hdot = hdot
-            if y > 0.0:
+            if y > 0.0 and math.isfinite(y):
                 self._z = 1.0 / y - self.beta0
-            else:  # NaN: diverged
+            else:
                 self.diverged = True
                 self._z = None
         if self.diverged or self.recovering:
@@ -427,7 +425,7 @@ class PIDB:
             z = -self.beta0
             compensate = False
         u = pidb_force_rate(
-            e, self.integral_e, obs.a_f, z, self._y, self._h, self._hdot, dt,
+            e, self.integral_e, a_f, z, self._y, self._h, self._hdot, dt,
             KP, KI, KD, KB, self.gamma, self.beta0, compensate,
         )  # fmt: skip
 
@@ -436,13 +434,13 @@ class PIDB:
             u, saturated = self._bounded(obs, u, interval, dt)
             if self.diverged:
                 return self._emergency(obs, dt)
-        F_next = obs.F + u * dt
+        F_next = F + u * dt
         self._u = u
-        self._F = obs.F
+        self._F = F
         if not math.isfinite(F_next):
             self.diverged = True
             return self._emergency(obs, dt)
-        return Command(u, F_next, acceleration(obs.v_f, F_next, self.params), saturated)
+        return Command(u, F_next, acceleration(v_f, F_next, self.params), saturated)
 
     def _bounded(
         self, obs: Observation, u: float, interval: float, dt: float

@@ -23,7 +23,6 @@ import math
 
 __all__ = [
     "SCALAR_FUNCTIONS",
-    "advance_barrier_state",
     "emergency_force",
     "integrate_reciprocal_barrier",
     "pid_force_rate",
@@ -62,6 +61,8 @@ def integrate_reciprocal_barrier(
     hdot1: float,
     dt: float,
     gamma: float,
+    computed: bool = False,
+    diverged: bool = False,
 ) -> float:
     r"""Integrate the inverse-barrier BaS over one sample interval, in reciprocal form.
 
@@ -87,26 +88,40 @@ def integrate_reciprocal_barrier(
     (e.g. a barrier state far from its barrier) or when :math:`\dot h` changes by
     more than 2 % of :math:`h/\Delta t` over the step (close to the boundary).
 
+    ``computed`` takes the paper's remark instead, :math:`z = \beta(x) - \beta_0`,
+    i.e. :math:`y = h_1`; a barrier state that has ``diverged`` stays so.
+
     Parameters
     ----------
     y : float
         Reciprocal barrier state :math:`1/(z + \beta_0)` at the start [same unit as h].
     h0, h1 : float
-        Safety function at the start and end of the interval (both > 0).
+        Safety function at the start and end of the interval (> 0).
     hdot0, hdot1 : float
         Its time derivative :math:`L_f h` at the start and end [unit of h per s].
     dt : float
-        Interval length [s], > 0.
+        Interval length [s]; over ``dt`` <= 0, ``y`` is returned unchanged.
     gamma : float
         BaS gain :math:`\gamma` [1/s], > 0.
+    computed : bool
+        Return :math:`h_1` (z computed from the state, not integrated).
+    diverged : bool
+        The barrier state had already diverged: return NaN.
 
     Returns
     -------
     float
-        The reciprocal barrier state at the end of the interval (may be <= 0 or
-        non-finite, e.g. NaN for non-finite inputs, if the barrier state diverged;
-        the caller checks).
+        The reciprocal barrier state at the end of the interval. The barrier state
+        is valid only if it is in :math:`(0, \infty)`; the caller checks: NaN if
+        ``diverged`` or :math:`h_1 \le 0` (or NaN), and <= 0 or non-finite (e.g.
+        NaN for non-finite inputs) if it diverged over the interval.
     """
+    if diverged or not h1 > 0.0:
+        return math.nan
+    if computed:
+        return h1
+    if not dt > 0.0:
+        return y
     m0 = hdot0 * dt
     m1 = hdot1 * dt
     h_low = h0 if h0 < h1 else h1
@@ -168,59 +183,6 @@ def _reciprocal_rate(
         + (3 * s2 - 2 * s) * m1
     ) * inv_dt
     return hd + gamma * y * (1.0 - y / h)
-
-
-def advance_barrier_state(
-    y: float,
-    h0: float,
-    h1: float,
-    hdot0: float,
-    hdot1: float,
-    interval: float,
-    gamma: float,
-    computed: bool,
-    diverged: bool,
-) -> float:
-    r"""The reciprocal barrier state :math:`y = 1/(z + \beta_0)` at a new sample, or NaN.
-
-    ``computed`` takes the paper's remark, :math:`z = \beta(x) - \beta_0`, i.e.
-    :math:`y = h`; otherwise :func:`integrate_reciprocal_barrier` carries ``y``
-    from the previous sample ``(h0, hdot0)`` to this one ``(h1, hdot1)`` (not over
-    an ``interval`` <= 0).
-
-    Parameters
-    ----------
-    y : float
-        Reciprocal barrier state at the previous sample [m].
-    h0, h1 : float
-        Safety function :math:`h` [m] at the previous and at this sample.
-    hdot0, hdot1 : float
-        :math:`L_f h` [m/s] at the previous and at this sample.
-    interval : float
-        Time since the previous sample [s].
-    gamma : float
-        BaS gain :math:`\gamma` [1/s].
-    computed : bool
-        Whether z is computed from the state instead of integrated.
-    diverged : bool
-        Whether the barrier state had already diverged (it stays so).
-
-    Returns
-    -------
-    float
-        ``y`` > 0 and finite, or NaN when the barrier state has diverged: already,
-        :math:`h_1 \le 0`, or the integration left :math:`(0, \infty)`. Then
-        :math:`z = 1/y - \beta_0`.
-    """
-    if diverged or not h1 > 0.0:
-        return math.nan
-    if computed:
-        y = h1
-    elif interval > 0.0:
-        y = integrate_reciprocal_barrier(y, h0, h1, hdot0, hdot1, interval, gamma)
-    if y > 0.0 and math.isfinite(y):
-        return y
-    return math.nan
 
 
 def pid_force_rate(
@@ -338,7 +300,6 @@ SCALAR_FUNCTIONS = (
     trapezoidal_integral,
     integrate_reciprocal_barrier,
     _reciprocal_rate,
-    advance_barrier_state,
     pid_force_rate,
     pidb_force_rate,
     emergency_force,

@@ -39,8 +39,8 @@ from numpy.typing import NDArray
 from bas_acc.config import ControllerKind, RunConfig, WorldKind
 from bas_acc.controllers.pidb_step import (
     SCALAR_FUNCTIONS,
-    advance_barrier_state,
     emergency_force,
+    integrate_reciprocal_barrier,
     pid_force_rate,
     pidb_force_rate,
     trapezoidal_integral,
@@ -212,13 +212,13 @@ def _kernel(
                     hc, hdot_c, y, zc = hn, hdot_n, hn, 1.0 / hn - beta0
                     diverged = recovering = False
                 elif not recovering:
-                    y = advance_barrier_state(
+                    y = integrate_reciprocal_barrier(
                         y, hc, hn, hdot_c, hdot_n, interval, gamma, computed, diverged
                     )
                     hc, hdot_c = hn, hdot_n
-                    if y > 0.0:
+                    if y > 0.0 and math.isfinite(y):
                         zc = 1.0 / y - beta0
-                    else:  # NaN: diverged
+                    else:
                         diverged = True
                         zc = math.nan
                 emergency = diverged or recovering

@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from bas_acc.controllers import pidb_step
 from bas_acc.controllers.pidb_step import (
     SCALAR_FUNCTIONS,
-    advance_barrier_state,
     emergency_force,
     integrate_reciprocal_barrier,
     pid_force_rate,
@@ -84,20 +83,19 @@ def test_reciprocal_bas_of_a_broken_sample_is_nan():
     assert math.isnan(integrate_reciprocal_barrier(1.0, 1.0, math.nan, 0.0, 0.0, 0.01, 1.0))
 
 
-# ---------------------------------------------------------------- advance_barrier_state
-def test_advance_computed_is_the_papers_remark():
+def test_computed_mode_is_the_papers_remark():
     """Computed mode: z = β(x) − β0, i.e. y = h, whatever y was."""
-    assert advance_barrier_state(7.0, 10.0, 12.5, 0.0, 0.0, 0.01, 1.0, True, False) == 12.5
+    assert integrate_reciprocal_barrier(7.0, 10.0, 12.5, 0.0, 0.0, 0.01, 1.0, True) == 12.5
 
 
-def test_advance_integrated_follows_a_ramp_of_h():
-    """h = 10 + 2 t (ḣ = 2), starting on the barrier: y stays h to RK4 accuracy."""
-    y = advance_barrier_state(10.0, 10.0, 10.02, 2.0, 2.0, 0.01, 1.0, False, False)
+def test_reciprocal_bas_follows_a_ramp_of_h():
+    """h = 10 + 2 t (ḣ = 2), starting on the barrier: y stays h to rounding."""
+    y = integrate_reciprocal_barrier(10.0, 10.0, 10.02, 2.0, 2.0, 0.01, 1.0)
     assert y == pytest.approx(10.02, rel=1e-12)
 
 
-def test_advance_keeps_y_over_a_repeated_sample():
-    assert advance_barrier_state(7.0, 10.0, 10.0, 0.0, 0.0, 0.0, 1.0, False, False) == 7.0
+def test_reciprocal_bas_is_unchanged_over_a_repeated_sample():
+    assert integrate_reciprocal_barrier(7.0, 10.0, 10.0, 0.0, 0.0, 0.0, 1.0) == 7.0
 
 
 @pytest.mark.parametrize(
@@ -105,16 +103,10 @@ def test_advance_keeps_y_over_a_repeated_sample():
     [(0.0, False, False), (-1.0, False, True), (math.nan, False, False), (5.0, True, False),
      (5.0, True, True)],
 )  # fmt: skip
-def test_advance_reports_divergence_as_nan(h1, diverged, computed):
-    """h ≤ 0, a broken sample, or an already diverged state (sticky): NaN."""
-    y = advance_barrier_state(5.0, 5.0, h1, 0.0, 0.0, 0.01, 1.0, computed, diverged)
+def test_reciprocal_bas_past_the_boundary_or_diverged_is_nan(h1, diverged, computed):
+    """h ≤ 0, a broken sample, or an already diverged barrier state (sticky): NaN."""
+    y = integrate_reciprocal_barrier(5.0, 5.0, h1, 0.0, 0.0, 0.01, 1.0, computed, diverged)
     assert math.isnan(y)
-
-
-def test_advance_reports_a_barrier_state_blown_up_by_the_integration():
-    """A far-off y with a tiny h: the sub-stepped integration must stay > 0 or report NaN."""
-    y = advance_barrier_state(1e-300, 1e-3, 1e-3, -50.0, -50.0, 0.01, 1.0, False, False)
-    assert math.isnan(y) or y > 0.0
 
 
 # ---------------------------------------------------------------- the laws
