@@ -14,6 +14,7 @@ from __future__ import annotations
 from bas_acc.controllers._common import check_positive
 from bas_acc.controllers.base import Command, Observation, no_barrier_state
 from bas_acc.controllers.pidb import K2, parse_gains
+from bas_acc.controllers.pidb_step import pid_force_rate, trapezoidal_integral
 from bas_acc.core.gains import gains_text
 from bas_acc.errors import ConfigError
 from bas_acc.plugins import Option
@@ -84,18 +85,16 @@ class PID:
 
     def step(self, observation: Observation, dt: float) -> Command:
         """Return the command for the next ``dt`` [s]."""
-        obs = observation
-        e = obs.v_f - self.v_d
-        interval = obs.t - self._t
-        if interval > 0.0:
-            self.integral_e += 0.5 * (self._e + e) * interval
+        t, v_f, a_f, F, D, _, _, _ = observation  # fields read once (the hot path)
+        e = v_f - self.v_d
+        self.integral_e = trapezoidal_integral(self.integral_e, self._e, e, t - self._t)
         self._e = e
-        self._t = obs.t
-        self._h = None if obs.D is None else obs.D - self.tau_d * obs.v_f
+        self._t = t
+        self._h = None if D is None else D - self.tau_d * v_f
         KP, KI, KD = self.gains
-        u = -(KP * e + KI * self.integral_e + KD * obs.a_f)
-        F_next = obs.F + u * dt
-        return Command(u=u, F=F_next, a_cmd=acceleration(obs.v_f, F_next, self.params))
+        u = pid_force_rate(e, self.integral_e, a_f, KP, KI, KD)
+        F_next = F + u * dt
+        return Command(u, F_next, acceleration(v_f, F_next, self.params))  # positional: faster
 
     barrier_state = no_barrier_state
 
