@@ -235,33 +235,60 @@ def _fin(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-class _Stats:
-    """A recorder that keeps what a row needs: min h, violation, max |z|."""
+class _SafetyWatch:
+    """A world passed through to the loop, noting h = D − τ_d·v [m] of every snapshot.
 
-    def __init__(self) -> None:
-        from inspect import signature
+    The loop judges safety on exactly the snapshots it gets from ``reset`` and
+    ``observe``, with the same expression, so min h and "violated" equal what it
+    would record, without depending on how the loop calls a recorder.
+    """
 
-        from bas_acc.log.recorder import Recorder
+    def __init__(self, world: Any, tau_d: float) -> None:
+        self._world, self._tau_d = world, tau_d
+        self.min_h, self.violated = math.inf, False
 
-        names = list(signature(Recorder.record).parameters)[2:]  # after self, t
-        self._ih, self._iz = names.index("h"), names.index("z")
-        self.min_h, self.violated, self.max_z = math.inf, False, math.nan
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._world, name)
 
-    def record(self, t: float, *values: object) -> None:  # noqa: D102
-        self._take(values[self._ih], values[self._iz])  # type: ignore[arg-type]
+    def reset(self, *, seed: int | None = None) -> Any:  # noqa: D102
+        return self._seen(self._world.reset(seed=seed))
 
-    def record_step(self, t: float, **fields: Any) -> None:  # noqa: D102
-        self._take(fields.get("h"), fields.get("z"))
+    def observe(self) -> Any:  # noqa: D102
+        return self._seen(self._world.observe())
 
-    def _take(self, h: float | None, z: float | None) -> None:
-        if h is not None:
+    def _seen(self, snap: Any) -> Any:
+        if snap.D is not None:
+            h = snap.D - self._tau_d * snap.ego_v
             self.min_h = min(self.min_h, h)
             self.violated = self.violated or h <= 0.0
+        return snap
+
+
+class _BarrierWatch:
+    """A controller passed through to the loop, noting the largest finite |z| after each step.
+
+    z is what the loop logs: ``barrier_state()`` (or ``internal_state()["z"]``)
+    read right after ``step``.
+    """
+
+    def __init__(self, controller: Any) -> None:
+        self._controller = controller
+        barrier = getattr(controller, "barrier_state", None)
+        self._z: Callable[[], float | None] = (
+            (lambda: barrier()[0]) if barrier is not None
+            else (lambda: controller.internal_state().get("z"))
+        )  # fmt: skip
+        self.max_z = math.nan
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._controller, name)
+
+    def step(self, observation: Any, dt: float) -> Any:  # noqa: D102
+        command = self._controller.step(observation, dt)
+        z = self._z()
         if z is not None and math.isfinite(z) and not abs(z) <= self.max_z:
             self.max_z = abs(z)
-
-    def event(self, t: float, kind: str, detail: dict) -> None:  # noqa: D102
-        pass
+        return command
 
 
 def _loop_stats(cfg: RunConfig, seed: int) -> tuple[str, float, bool, float]:
@@ -271,14 +298,14 @@ def _loop_stats(cfg: RunConfig, seed: int) -> tuple[str, float, bool, float]:
 
     disturbance = make_disturbance(cfg.disturbances, seed=seed, dt=cfg.dt) if cfg.disturbances \
         else None  # fmt: skip
-    stats = _Stats()
-    world = build_world(cfg, disturbance)
+    world = _SafetyWatch(build_world(cfg, disturbance), cfg.tau_d)
+    controller = _BarrierWatch(build_controller(cfg))
     try:
-        res = simulate(world, build_controller(cfg), duration=cfg.duration, tau_d=cfg.tau_d,
-                       recorder=stats, disturbance=disturbance, seed=seed)  # fmt: skip
+        res = simulate(world, controller, duration=cfg.duration, tau_d=cfg.tau_d,
+                       disturbance=disturbance, seed=seed)  # fmt: skip
     finally:
         world.close()
-    return res.reason, stats.min_h, stats.violated, stats.max_z
+    return res.reason, world.min_h, world.violated, controller.max_z
 
 
 def _run_stats(cfg: RunConfig, seed: int) -> tuple[str, float, bool, float]:

@@ -12,6 +12,7 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
+import bas_acc.robustness
 from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.config import make_run_config
 from bas_acc.errors import ConfigError
@@ -123,6 +124,26 @@ def test_cbf_qp_goes_through_the_loop_on_the_same_realizations():
     assert [r.path for r in res.rows] == ["loop", "loop"]
     assert [r.n_seeds for r in res.rows] == [2, 2]
     assert all(r.max_abs_z is None and r.z_status == "no barrier" for r in res.rows)
+
+
+# close to the lead (h(x0) = 2 m), so 2 s show violations, divergences and a collision
+NEAR = dict(world="analytic", duration=2.0, initial=(20.0, 22.0, 46.0), record=False)
+
+
+@pytest.mark.parametrize(
+    ("controller", "amplitude", "hold"),
+    [("pidb", 30.0, 0.1), ("cbf-qp", 30.0, 1.0), ("pid", 30.0, 1.0), ("idm", 3.0, 0.1)],
+)
+def test_min_h_and_z_seen_by_the_sweep_equal_the_runs_log(controller, amplitude, hold):
+    """The loop path takes h from the world and z from the controller, not from a recorder:
+    the numbers must be those the loop writes into a run's log."""
+    spec = f"actuator:uniform(amp={amplitude}*M*g, hold={hold})"
+    cfg = make_run_config(**NEAR, controller=controller, disturbances=(spec,))
+    for seed in (0, 1):
+        seen = bas_acc.robustness._loop_stats(cfg, seed)
+        logged = bas_acc.robustness._run_stats(cfg, seed)
+        assert seen[:3] == logged[:3]
+        assert seen[3] == logged[3] or (np.isnan(seen[3]) and np.isnan(logged[3]))
 
 
 def test_bad_axes_are_rejected_before_any_run():
