@@ -6,6 +6,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,6 +230,45 @@ def test_bad_input_is_one_line_exit_2(app, tmp_path):
         res = CliRunner().invoke(app, args)
         assert res.exit_code == 2, (extra, res.output)
         assert res.stderr.startswith("error: ") and res.stderr.count("\n") == 1, res.stderr
+
+
+@pytest.fixture
+def no_sweep(monkeypatch):
+    """Fail the test if the sweep starts: the outputs must be refused before."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the sweep ran")
+
+    monkeypatch.setattr(bas_acc.robustness, "run_sweep", refuse)
+
+
+def test_outputs_are_checked_before_any_run(app, tmp_path, no_sweep, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("FILE").write_text("mine\n")
+    Path("run.toml").write_text("duration = 5.0\n")
+    Path("d").mkdir()
+    cases = [
+        (["-o", "FILE/x"], "-o must be a path in a folder, got -o='FILE/x' ('FILE' is a file)"),
+        (["-o", "FILE"], "-o must be a folder, got -o='FILE' (a file)"),
+        (["-o", "out", "--plot", "FILE/p.png"],
+         "--plot must be a path in a folder, got --plot='FILE/p.png' ('FILE' is a file)"),
+        (["-o", "out", "--plot", "d"], "--plot must be a file path, got --plot='d' (a folder)"),
+        (["-o", "out", "--config", "run.toml", "--plot", "run.toml"],
+         "--plot must not be an input file, got --plot='run.toml' (the input 'run.toml'); "
+         "refusing to write over it"),
+        (["-o", ".", "--config", "robustness.json"],
+         "-o must not be an input file, got -o='robustness.json' (the input "
+         "'robustness.json'); refusing to write over it"),
+        (["-o", "out", "--plot", "out/robustness.csv"],
+         "--plot must not be the sweep's CSV, got --plot='out/robustness.csv'"),
+    ]  # fmt: skip
+    Path("robustness.json").write_text("duration = 5.0\n")  # a run TOML with that name
+    for extra, message in cases:
+        res = CliRunner().invoke(app, [*ARGS, *extra])
+        assert res.exit_code == 2, (extra, res.output, res.exception)
+        assert res.stderr == f"error: {message}\n", extra
+    assert Path("FILE").read_text() == "mine\n"
+    assert Path("run.toml").read_text() == Path("robustness.json").read_text() == "duration = 5.0\n"
 
 
 def test_import_is_light():
