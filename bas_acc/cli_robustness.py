@@ -5,7 +5,8 @@ A plain typer function, registered in :mod:`bas_acc.cli` with
 stderr and exits 2; ``--json`` prints exactly one JSON object on stdout.
 Writes ``robustness.csv``, ``robustness.json`` and ``robustness.png`` into ``-o DIR``;
 those paths and ``--plot`` are checked before the first run (never one of the
-sweep's inputs).
+sweep's inputs). ``--workers N`` runs the one-run-loop seeds on the batch pool,
+so SIGINT/SIGTERM stop the sweep within about a second with exit 130/143.
 """
 
 from __future__ import annotations
@@ -143,7 +144,9 @@ def robustness_cmd(
     dt: Annotated[float | None, typer.Option(help="control period [s]")] = None,
     seed: Annotated[int | None, typer.Option(help="first seed")] = None,
     config: Annotated[Path | None, typer.Option(help="run.toml with run options")] = None,
-    workers: Annotated[int, typer.Option(help="processes for one-run-loop controllers")] = 1,
+    workers: Annotated[
+        int, typer.Option(help="worker processes for the one-run-loop runs (the batch pool)")
+    ] = 1,
     out: Annotated[
         Path | None,
         typer.Option("-o", "--out", help="output folder (default logs/robustness-TIME)"),
@@ -202,6 +205,9 @@ def robustness_cmd(
     progress = LazyProgress("robustness", unit="runs", after_s=1.0)
     try:
         result = run_sweep(sweep, workers=workers, progress=progress.update)
+    except Interrupted as exc:
+        exc.detail = f"{exc.detail} (nothing written)".lstrip()
+        raise
     finally:
         progress.close()
     result.files = {k: str(paths[k]) for k in ("csv", "png", "json")}

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +22,8 @@ from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.config import make_run_config
 from bas_acc.errors import ConfigError
 from bas_acc.robustness import SweepConfig, parse_controllers, parse_floats, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # ---------------------------------------------------------------- the paper's ISSf case study
 KZ = 2.0
@@ -129,6 +135,29 @@ def test_cbf_qp_goes_through_the_loop_on_the_same_realizations():
 
 # close to the lead (h(x0) = 2 m), so 2 s show violations, divergences and a collision
 NEAR = dict(world="analytic", duration=2.0, initial=(20.0, 22.0, 46.0), record=False)
+
+
+def _table(result):
+    return [{k: v for k, v in asdict(r).items() if k != "wall_s"} for r in result.rows]
+
+
+def test_workers_1_and_2_give_the_same_table():
+    cfg = SweepConfig(
+        base=make_run_config(**NEAR),
+        amplitudes=(0.0, 3.0, 30.0),
+        seeds=(0, 1),
+        controllers=parse_controllers("pidb,pid,cbf-qp"),
+        holds=(0.1, 1.0),
+    )
+    one = run_sweep(cfg, workers=1, vectorized=False)
+    two = run_sweep(cfg, workers=2, vectorized=False)
+    assert {r.path for r in two.rows} == {"loop"}
+    assert _table(one) == _table(two)  # exactly: the same runs, in other processes
+    assert one.alpha_u == two.alpha_u
+    assert not all(r.safe for r in two.rows) and any(r.safe for r in two.rows)  # not vacuous
+    assert any(r.diverged for r in two.rows) and any(r.collisions for r in two.rows)
+    busy = [r for r in two.rows if r.amplitude > 0]
+    assert all(r.wall_s > 0 for r in busy)  # the time its runs took, summed over workers
 
 
 @pytest.mark.parametrize(
@@ -269,6 +298,69 @@ def test_outputs_are_checked_before_any_run(app, tmp_path, no_sweep, monkeypatch
         assert res.stderr == f"error: {message}\n", extra
     assert Path("FILE").read_text() == "mine\n"
     assert Path("run.toml").read_text() == Path("robustness.json").read_text() == "duration = 5.0\n"
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rpartition(")")[2].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rpartition(")")[2].split()[0] != "Z"
+
+
+@pytest.mark.parametrize(
+    ("workers", "signum", "code"),
+    [(2, signal.SIGTERM, 143), (2, signal.SIGINT, 130), (1, signal.SIGTERM, 143)],
+)
+def test_a_signal_stops_the_sweep_within_seconds_and_leaves_no_process(
+    tmp_path, workers, signum, code
+):
+    out, tmpdir = tmp_path / "sweep", tmp_path / "tmp"
+    tmpdir.mkdir()
+    path = os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
+    env = dict(os.environ, TMPDIR=str(tmpdir), PYTHONPATH=path, PYTHONUNBUFFERED="1")
+    # cbf-qp goes through the one-run loop (seconds a run): the workers are mid-run
+    cmd = [sys.executable, "-m", "bas_acc.cli", "robustness", "--amplitudes", "1,3",
+           "--seeds", "4", "--hold", "0.1", "--controllers", "cbf-qp", "--duration", "600",
+           "--workers", str(workers), "-o", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(_children(proc.pid)) < (workers if workers > 1 else 0) or not out.is_dir():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the sweep did not start within 60 s"
+            time.sleep(0.01)
+        workers_seen = _children(proc.pid)
+        time.sleep(3.0)  # the workers have imported and are inside their first runs
+        t0 = time.monotonic()
+        proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    name = signal.Signals(signum).name
+    assert proc.returncode == code, stderr
+    assert took < 5, f"took {took:.1f} s to stop"
+    assert stdout == ""
+    assert stderr == f"error: interrupted by {name} after 0 of 8 runs (nothing written)\n"
+    assert not [p for p in workers_seen if _alive(p)], "worker processes left behind"
+    assert list(out.iterdir()) == [] and list(tmpdir.iterdir()) == []
 
 
 def test_import_is_light():
