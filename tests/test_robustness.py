@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -20,7 +21,7 @@ from typer.testing import CliRunner
 import bas_acc.robustness
 from bas_acc.cli_robustness import robustness_cmd
 from bas_acc.config import make_run_config
-from bas_acc.errors import ConfigError
+from bas_acc.errors import ConfigError, WorldError
 from bas_acc.robustness import SweepConfig, parse_controllers, parse_floats, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -158,6 +159,33 @@ def test_workers_1_and_2_give_the_same_table():
     assert any(r.diverged for r in two.rows) and any(r.collisions for r in two.rows)
     busy = [r for r in two.rows if r.amplitude > 0]
     assert all(r.wall_s > 0 for r in busy)  # the time its runs took, summed over workers
+
+
+BREAKS = """
+from bas_acc.controllers.pid import PID
+
+
+class Breaks(PID):
+    def step(self, observation, dt):
+        if observation.t >= 0.5:
+            raise RuntimeError("broken on purpose")
+        return super().step(observation, dt)
+"""
+
+
+def test_a_run_that_fails_in_a_worker_stops_the_sweep_with_one_line(tmp_path, monkeypatch):
+    (tmp_path / "sweep_breaks.py").write_text(BREAKS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = os.pathsep.join([str(tmp_path), *filter(None, [os.environ.get("PYTHONPATH")])])
+    monkeypatch.setenv("PYTHONPATH", path)  # the pool's workers import it too
+    controllers = parse_controllers("sweep_breaks:Breaks")
+    cfg = SweepConfig(base=make_run_config(**NEAR), amplitudes=(1.0,), seeds=(0, 1, 2),
+                      controllers=controllers, holds=(0.1,))  # fmt: skip
+    point = re.escape("robustness run sweep_breaks:Breaks-K2 (hold 0.1 s, amplitude 1, seed ")
+    why = re.escape(") failed: RuntimeError: broken on purpose")
+    with pytest.raises(WorldError, match=f"^{point}[012]{why}$"):  # whichever seed fails first
+        run_sweep(cfg, workers=2)
+    assert not [p for p in _children(os.getpid()) if _alive(p)]  # the workers are gone
 
 
 @pytest.mark.parametrize(
