@@ -1,9 +1,4 @@
-"""A local pool of worker processes, one task at a time in each (libsumo: one simulation each).
-
-:func:`run_local` runs any :class:`~bas_acc.batch.execute.Task` (a batch's
-:class:`~bas_acc.batch.execute.RunTask`, a robustness sweep's seed) and hands
-each row to a callback as it arrives: ``bas-acc batch`` and ``bas-acc
-robustness --workers N`` share this pool and its signal handling.
+"""A local pool of worker processes, one run at a time in each (libsumo: one simulation each).
 
 Workers are fresh interpreters (``python -m bas_acc.batch.worker``: like the
 ``spawn`` start method, never ``fork`` after libsumo loaded, but independent of
@@ -40,7 +35,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from bas_acc.batch.execute import INTERRUPTED, Task, failed_row
+from bas_acc.batch.execute import INTERRUPTED, RunTask, failed_row
 from bas_acc.errors import WorldFatalError
 from bas_acc.interrupt import PENDING, Interrupted
 
@@ -82,10 +77,10 @@ class _Worker:
         child.close()
         self.conn = mpc.Connection(parent.detach())
         self.ready = False  # set when the worker has imported what a run needs
-        self.task: Task | None = None
+        self.task: RunTask | None = None
         self.started = 0.0
 
-    def give(self, task: Task) -> None:
+    def give(self, task: RunTask) -> None:
         self.task, self.started = task, time.perf_counter()
         self.conn.send(task)
 
@@ -141,7 +136,7 @@ def _stop_all(pool: list[_Worker], on_row: Callable[[dict[str, Any]], None]) -> 
 
 
 def run_local(
-    tasks: Iterable[Task],
+    tasks: Iterable[RunTask],
     on_row: Callable[[dict[str, Any]], None],
     *,
     workers: int,
@@ -149,11 +144,7 @@ def run_local(
 ) -> None:
     """Run ``tasks`` on ``workers`` processes; ``on_row`` gets each row as it finishes.
 
-    Rows come in the order the tasks finish, each with its task's ``id``; a task
-    whose worker died is a ``failed`` row (``timeout`` past ``hard_limit`` [s]),
-    and the other tasks go on. An exception out of ``on_row`` stops the pool
-    and propagates. On return or on an exception every worker is stopped or
-    killed: no worker process outlives the call. Under
+    On return or on an exception every worker is stopped or killed. Under
     :func:`~bas_acc.interrupt.signals_deferred`, a SIGINT or SIGTERM ends the
     workers' runs cleanly (rows that finish meanwhile still reach ``on_row``),
     then :class:`~bas_acc.interrupt.Interrupted` is raised.
@@ -165,7 +156,7 @@ def run_local(
     start_failures = 0
     requeued: dict[str, int] = {}
 
-    def interrupted(task: Task, why: str, elapsed: float) -> None:
+    def interrupted(task: RunTask, why: str, elapsed: float) -> None:
         """A worker was stopped by a signal that was not ours: run ``task`` again."""
         requeued[task.id] = requeued.get(task.id, 0) + 1
         if requeued[task.id] > _REQUEUES:
