@@ -112,6 +112,7 @@ def robustness_cmd(
     """Sweep ‖d‖∞ × hold × seeds × controllers on the same realizations: max |z|, min h, α_u."""
     from bas_acc.config import MAX_SEED, MAX_WORKERS, load_run_toml, resolve_run_config
     from bas_acc.errors import ConfigError
+    from bas_acc.outputs import output_file, output_folder
     from bas_acc.robustness import (
         SweepConfig,
         parse_controllers,
@@ -152,6 +153,9 @@ def robustness_cmd(
         unit=unit,
     )
     folder = out or Path("logs") / f"robustness-{_dt.datetime.now():%Y%m%d-%H%M%S}"
+    output_folder(folder, "out")  # checked before the first run, like every output
+    if plot is not None:
+        output_file(plot, "plot")
     progress = LazyProgress("robustness", unit="runs", after_s=1.0)
     try:
         result = run_sweep(sweep, workers=workers, progress=progress.update)
