@@ -92,8 +92,7 @@ def decode_columns(
     layouts: list[tuple[int, NDArray[np.intp], list[str]]] = []
     for cid, pick, decode in groups:
         if not decode:  # e.g. /scene: protobuf
-            for s, e in zip(starts[pick].tolist(), ends[pick].tolist(), strict=True):
-                a[s:e] = _SPACE
+            a[_spans(starts[pick], ends[pick] - starts[pick])] = _SPACE
             continue
         i = int(pick[0])
         keys = _keys(data[int(starts[i]) : int(ends[i])])

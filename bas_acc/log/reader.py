@@ -7,7 +7,10 @@ whole chunks at a time: the messages of about 32 chunks are decoded together,
 one value list per field (:mod:`bas_acc.log.columnar`, one orjson call), and
 whatever that path does not accept is decoded message by message, and any
 error is worded by a second, message-by-message pass, so that both paths give
-the same arrays and the same errors. JSON messages are decoded with orjson into per-field columns
+the same arrays and the same errors. The per-step topics are protobuf, read
+a whole topic at a time with numpy strides (:mod:`bas_acc.log.wire`); logs of
+bas_acc 0.x before protobuf carry them as JSON, which is read as well.
+JSON messages are decoded with orjson into per-field columns
 typed by the channel's JSON Schema; the values are type-checked as they are
 turned into arrays, so a string where a number is declared is a
 :class:`LogError` naming the topic and the field. A contract topic (the
@@ -40,6 +43,7 @@ from bas_acc.errors import LogError
 from bas_acc.log.columnar import decode_columns
 from bas_acc.log.scan import MCAP_MAGIC, CorruptLogError, MessageBatch, RecordScanner
 from bas_acc.log.topics import EVENT_KINDS, RUN_METADATA, SCENE_TOPIC, TOPICS, TRAFFIC_TOPIC
+from bas_acc.log.wire import ProtoTopic
 
 __all__ = ["Log", "read_log", "check_mcap_file", "MCAP_MAGIC", "CorruptLogError", "STEP_TOPICS"]
 
@@ -246,6 +250,45 @@ class _Columns:
             )
 
 
+class _ProtoColumns(_Columns):
+    """The messages of a contract topic's protobuf channel: whole topics, else one by one."""
+
+    __slots__ = ("proto",)
+
+    def __init__(self, file: str, topic: str, fields: list[_Field], proto: ProtoTopic) -> None:
+        super().__init__(file, topic, fields, True)
+        self.proto = proto
+        self._get = tuple  # rows are decode_one's tuples, in the fields' order
+
+    def add(self, data: bytes, log_time: int) -> None:
+        try:
+            values = self.proto.decode_one(data)
+        except ValueError as exc:
+            raise LogError(f"{self.label} message at log time {log_time / 1e9:.3f} s is {exc}")
+        self.rows.append(values)
+        self.ns.append(log_time)
+        if len(self.rows) >= _FLUSH:
+            self.flush()
+
+    def extend_wire(
+        self,
+        data: bytes,
+        starts: NDArray[np.int64],
+        ends: NDArray[np.int64],
+        log_times: NDArray[np.int64],
+    ) -> None:
+        """Add the messages ``data[starts[i]:ends[i]]``: at once if in bas_acc's layout."""
+        columns = self.proto.decode_many(data, starts, ends)
+        if columns is None:
+            for a, b, ns in zip(starts.tolist(), ends.tolist(), log_times.tolist(), strict=True):
+                self.add(data[a:b], ns)
+            return
+        self.flush()
+        self.ns.frombytes(log_times.tobytes())
+        for i, spec in enumerate(self.fields):
+            self.parts[i].append(columns[spec.name])
+
+
 class _Count:
     """Counts the messages of a channel that is not decoded (``/scene``, other encodings)."""
 
@@ -292,11 +335,18 @@ def _schema_fields(topic: str, schema: Schema | None) -> list[_Field] | None:
 def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> list[_Field]:
     """The fields of a contract topic's channel: the contract's, checked against its schema."""
     topic = TOPICS[channel.topic]
-    if channel.message_encoding != "json":
+    allowed = ("protobuf", "json") if topic.per_step else ("json",)
+    if channel.message_encoding not in allowed:
         raise LogError(
             f"{path.name}: {channel.topic} has message encoding "
-            f"{channel.message_encoding!r}, the bas_acc contract says json"
+            f"{channel.message_encoding!r}, the bas_acc contract says "
+            + " or ".join(allowed)
         )
+    if channel.message_encoding == "protobuf":
+        return [
+            _Field(f.name, f.type, f.nullable or (f.type == "number" and f.name != "t"), True)
+            for f in topic.fields
+        ]
     declared = _schema_fields(channel.topic, schema)
     if declared is None:
         raise LogError(f"{path.name}: {channel.topic} has no JSON Schema with properties")
@@ -321,6 +371,18 @@ def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> lis
     # fields beyond the contract are read as their schema declares them
     fields.extend(_Field(d.name, d.kind, d.nullable, False) for d in by_name.values())
     return fields
+
+
+def _proto_columns(
+    path: Path, channel: Channel, schema: Schema | None, fields: list[_Field]
+) -> _ProtoColumns:
+    """The sink of a contract topic's protobuf channel, its schema checked."""
+    label = f"{path.name}: {channel.topic}"
+    if schema is None or schema.encoding != "protobuf":
+        got = "no schema" if schema is None else f"a {schema.encoding!r} schema"
+        raise LogError(f"{label} is protobuf with {got}; the contract says a protobuf schema")
+    proto = ProtoTopic(label, TOPICS[channel.topic], schema.name, schema.data)
+    return _ProtoColumns(path.name, channel.topic, fields, proto)
 
 
 def _fields_from_message(data: bytes) -> list[_Field]:
@@ -407,7 +469,10 @@ class _Reading:
         schema = self.schemas.get(record.schema_id)
         if record.topic in TOPICS:
             fields = _contract_fields(self.path, record, schema)
-            self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, True)
+            if record.message_encoding == "protobuf":
+                self.sinks[record.id] = _proto_columns(self.path, record, schema, fields)
+            else:
+                self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, True)
         elif record.message_encoding != "json":
             self.sinks[record.id] = _Count()
         else:
@@ -553,12 +618,14 @@ def _decode(reading: _Reading, batches: list[MessageBatch]) -> None:
             sink = reading.first_message(cid, data[int(starts[i]) : int(ends[i])])
         groups.append((cid, pick, type(sink) is _Columns and sink.topic != TRAFFIC_TOPIC))
     columns = None
-    if all(batch.whole for batch in batches):
+    if any(decode for _, _, decode in groups) and all(batch.whole for batch in batches):
         columns = decode_columns(data, starts, ends, groups)
     try:
         for cid, pick, decode in groups:
             sink = sinks[cid]
-            if not decode and type(sink) is _Columns:  # /traffic: lists, message by message
+            if type(sink) is _ProtoColumns:
+                sink.extend_wire(data, starts[pick], ends[pick], logs[pick])
+            elif not decode and type(sink) is _Columns:  # /traffic: lists, message by message
                 _extend_messages(sink, data, starts[pick], ends[pick], logs[pick])
             elif not decode:
                 sink.n += len(pick)

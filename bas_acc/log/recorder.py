@@ -1,18 +1,20 @@
 """The recorder: the only writer of a run's MCAP file.
 
 It keeps mcap's order (header, the ``run`` metadata, attachments, channels,
-integer-ns messages, summary) and is built for speed: messages are encoded by
-orjson straight from the step's floats (orjson writes NaN and ±Infinity as
-``null``, so every message is strict JSON) and written through foxglove-sdk's
-Rust MCAP writer, which measured about 2-3× faster than the pure-Python
-``mcap`` writer (see ``bench/loop_writer.py``). Chunks are closed and flushed
+integer-ns messages, summary) and is built for speed: a per-step message is
+packed by one :mod:`struct` call straight from the step's floats, in the
+protobuf layout of :func:`~bas_acc.log.topics.wire_layout` (None is written as
+NaN), events and ``/traffic`` are encoded by orjson (NaN and ±Infinity as
+``null``: strict JSON), and all of it goes through foxglove-sdk's Rust MCAP
+writer, which measured about 2-3× faster than the pure-Python ``mcap`` writer
+(see ``bench/loop_writer.py``). Chunks are closed and flushed
 at every whole second of simulated time, so a killed run loses at most about
 one second.
 
 The loop hands :meth:`Recorder.record` one :class:`~bas_acc.log.topics.StepRecord`
 per step. The method is generated from the topics table when this module is
 imported, as :func:`collections.namedtuple` and dataclasses generate theirs:
-each per-step topic becomes one dict literal of its fields, read from the
+each per-step topic becomes one ``struct`` call over its fields, read from the
 record fields ``TOPICS`` names (``Field.source``), so the table is the only
 list of fields and a step costs what hand-written code costs
 (``Recorder.record.__source__`` shows the code).
@@ -33,10 +35,12 @@ import math
 import mimetypes
 import os
 import platform
+import struct
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, is_dataclass
 from enum import Enum
+from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
 from typing import Any, BinaryIO
@@ -58,7 +62,9 @@ from bas_acc.log.topics import (
     StepRecord,
     Topic,
     json_schema,
+    proto_schema,
     step_fields,
+    wire_layout,
 )
 
 __all__ = [
@@ -438,8 +444,8 @@ class Recorder:
         per-step allocation the loop does without, see ``bas_acc/cosim/loop.py``).
 
         A topic with ``only_if`` is written only when that field is not None
-        (``/lead/state`` needs ``lead_id``, ``/acc/gap`` needs ``D``); None and
-        non-finite values are written as ``null``; ``/scene`` at ``scene_hz``.
+        (``/lead/state`` needs ``lead_id``, ``/acc/gap`` needs ``D``); None is
+        written as NaN; ``/scene`` at ``scene_hz``.
         """
         # replaced, after the class, by the code _generate_record() writes from TOPICS
         raise NotImplementedError  # pragma: no cover
@@ -560,13 +566,7 @@ class Recorder:
         for name, topic in TOPICS.items():
             if self.vehicles and topic.per_step:
                 continue  # a platoon writes them per vehicle, under its namespace
-            schema = foxglove.Schema(
-                name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
-            )
-            channel = foxglove.Channel(
-                name, schema=schema, message_encoding="json", context=context
-            )
-            logs[name] = channel.base.log
+            logs[name] = _channel(name, topic, context)
         if self.vehicles:
             self._logs = (_closed,) * len(_STEP_TOPICS)
             for vehicle in self.vehicles:
@@ -596,6 +596,25 @@ class Recorder:
         return str(self.path) if isinstance(self.path, (str, os.PathLike)) else "<stream>"
 
 
+def _schema_data(topic: Topic) -> bytes:
+    return proto_schema(topic) if topic.encoding == "protobuf" else json_schema(topic)
+
+
+_SCHEMAS = {topic.name: _schema_data(topic) for topic in TOPICS.values()}  # built once
+
+
+def _channel(name: str, topic: Topic, context: foxglove.Context) -> Callable[..., None]:
+    """The log function of a new channel ``name`` carrying ``topic``'s messages."""
+    schema_encoding = "protobuf" if topic.encoding == "protobuf" else "jsonschema"
+    schema = foxglove.Schema(
+        name=topic.schema_name, encoding=schema_encoding, data=_SCHEMAS[topic.name]
+    )
+    channel = foxglove.Channel(
+        name, schema=schema, message_encoding=topic.encoding, context=context
+    )
+    return channel.base.log  # type: ignore[no-any-return]
+
+
 class _VehicleChannels:
     """One platoon vehicle's per-step channels; ``record`` is :meth:`Recorder.record`'s code.
 
@@ -612,13 +631,7 @@ class _VehicleChannels:
         self._next_tick_ns = math.inf
         logs = []
         for topic in _STEP_TOPICS:
-            schema = foxglove.Schema(
-                name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
-            )
-            channel = foxglove.Channel(
-                f"/{name}{topic.name}", schema=schema, message_encoding="json", context=context
-            )
-            logs.append(channel.base.log)
+            logs.append(_channel(f"/{name}{topic.name}", topic, context))
         self._logs = tuple(logs)
 
     def record(self, step: tuple[Any, ...]) -> None:  # replaced by the generated code
@@ -628,13 +641,55 @@ class _VehicleChannels:
 # -- Recorder.record, generated from TOPICS --------------------------------------------------
 
 
-def _message(topic: Topic) -> str:
-    """The expression encoding ``topic``'s message from the record fields (local names)."""
-    items = []
-    for field, source in zip(topic.fields, topic.sources, strict=True):
-        value = f"True if {source} else False" if field.type == "boolean" else source
-        items.append(f"{field.name!r}: {value}")
-    return "_dumps({" + ", ".join(items) + "}, None, _OPT)"
+_NAN = float("nan")
+
+
+@lru_cache(maxsize=4096)
+def _text(tag: int, value: str) -> bytes:
+    """A protobuf string field: tag, varint length, UTF-8 (the lead ids: a few per run)."""
+    data = value.encode()
+    n, size = len(data), bytearray()
+    while n >= 0x80:
+        size.append(n & 0x7F | 0x80)
+        n >>= 7
+    size.append(n)
+    return bytes((tag,)) + bytes(size) + data
+
+
+def _packer(index: int) -> str:
+    return f"_P{index}"
+
+
+def _message(topic: Topic, index: int) -> list[str]:
+    """Lines that encode ``topic``'s message from the record fields (local names) into ``m``."""
+    layout = wire_layout(topic)
+    sources = dict(zip((f.name for f in topic.fields), topic.sources, strict=True))
+    args = ", ".join(f"{tag}, {sources[f.name]}" for f, tag, _ in layout.fixed)
+    nulls = ", ".join(
+        f"{tag}, " + (f"_NAN if {src} is None else {src}" if f.type == "number" else src)
+        for f, tag, _ in layout.fixed
+        for src in (sources[f.name],)
+    )
+    tail = "".join(f" + _text({tag}, {sources[f.name]})" for f, tag in layout.strings)
+    pack = _packer(index)
+    return [
+        "try:",
+        f"    m = {pack}({args}){tail}",
+        "except _StructError:  # a null number: NaN",
+        f"    m = {pack}({nulls}){tail}",
+    ]
+
+
+def _usual_tail(topic: Topic) -> bytes:
+    """The bytes after ``t`` of a message holding ``topic.usual`` (None: NaN)."""
+    layout = wire_layout(topic)
+    values = dict(zip((f.name for f in topic.fields[1:]), topic.usual or (), strict=True))
+    assert not layout.strings and layout.fixed[0][0].name == "t"
+    parts = []
+    for f, tag, _ in layout.fixed[1:]:
+        value = _NAN if values[f.name] is None else values[f.name]
+        parts.append(struct.pack("<B?" if f.type == "boolean" else "<Bd", tag, value))
+    return b"".join(parts)
 
 
 def _record_source(keep: bool = True) -> str:
@@ -652,16 +707,15 @@ def _record_source(keep: bool = True) -> str:
         "    ns = round(t * 1e9)",
         f"    {', '.join(logs)}{',' if len(logs) == 1 else ''} = self._logs",
     ]
-    for log, topic in zip(logs, _STEP_TOPICS, strict=True):
-        body = [f"{log}({_message(topic)}, ns)  # {topic.name}"]
+    for index, (log, topic) in enumerate(zip(logs, _STEP_TOPICS, strict=True)):
+        body = [*_message(topic, index), f"{log}(m, ns)  # {topic.name}"]
         if topic.usual is not None:  # the usual values: their bytes encoded here, once
-            names_after_t = [f.name for f in topic.fields[1:]]
-            tail = b"," + orjson.dumps(dict(zip(names_after_t, topic.usual, strict=True)))[1:]
             usual = " and ".join(
                 f"{src} is None" if v is None else f"{src} == {v!r}"
                 for src, v in zip(topic.sources[1:], topic.usual, strict=True)
             )
-            pre_encoded = f"{log}(b'{{\"t\":' + _dumps(t, None, _OPT) + {tail!r}, ns)"
+            tag = wire_layout(topic).fixed[0][1]
+            pre_encoded = f"{log}(_T(0x{tag:02x}, t) + {_usual_tail(topic)!r}, ns)"
             body = [f"if {usual}:", f"    {pre_encoded}", "else:", *(f"    {b}" for b in body)]
         if topic.only_if is not None:
             body = [f"if {topic.only_if} is not None:", *(f"    {b}" for b in body)]
@@ -679,7 +733,16 @@ def _compiled(keep: bool) -> Any:
     source = _record_source(keep)
     name = "record" if keep else "_write"
     filename = f"<bas_acc.log.recorder: Recorder.{name}, generated from TOPICS>"
-    namespace: dict[str, Any] = {"_dumps": _dumps, "_OPT": _OPT}
+    namespace: dict[str, Any] = {
+        "_NAN": _NAN,
+        "_text": _text,
+        "_StructError": struct.error,
+        "_T": struct.Struct("<Bd").pack,
+        **{
+            _packer(i): struct.Struct(wire_layout(topic).struct).pack
+            for i, topic in enumerate(_STEP_TOPICS)
+        },
+    }
     exec(compile(source, filename, "exec"), namespace)  # noqa: S102 - our own table
     linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
     function = namespace[name]

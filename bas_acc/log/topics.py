@@ -1,9 +1,16 @@
-"""The MCAP topics of a run: names, fields, units and their JSON Schemas.
+"""The MCAP topics of a run: names, fields, units and their schemas.
 
 This table is the log contract: the recorder writes exactly these fields and
-the reader turns them into arrays. Every JSON topic carries a JSON Schema so
-Foxglove can plot each field; every field is SI and ``t`` is the simulation
-time [s] (the MCAP log time is the same instant in integer nanoseconds).
+the reader turns them into arrays. The per-step topics are protobuf (proto2,
+field number = position in the table, a field left out is null; schema: a
+``FileDescriptorSet``), the others JSON with a JSON Schema; either way Foxglove
+plots each field. Every field is SI and ``t`` is the simulation time [s] (the
+MCAP log time is the same instant in integer nanoseconds).
+
+Protobuf for the per-step topics because it is what a log of thousands of steps
+costs: the recorder packs a message with one ``struct`` call and the reader
+decodes a whole topic with numpy strides (:func:`wire_layout`), where JSON needed
+a float parsed per value both ways (``bench/read.py``, ``bench/loop.py``).
 
 :class:`StepRecord` is what the co-simulation loop hands the recorder once per
 control step; each field of a per-step topic names the record field it is
@@ -20,6 +27,7 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 import orjson
+from google.protobuf import descriptor_pb2
 
 __all__ = [
     "Field",
@@ -35,6 +43,9 @@ __all__ = [
     "UNJUDGEABLE_END_REASONS",
     "RUN_METADATA",
     "json_schema",
+    "proto_schema",
+    "wire_layout",
+    "WireLayout",
 ]
 
 RUN_METADATA = "run"  # name of the metadata record holding the resolved configuration
@@ -113,7 +124,9 @@ class Topic:
     """A JSON topic: its name, schema name, what it holds, and its fields in message order.
 
     ``per_step``: written from every :class:`StepRecord` (``/events`` is not:
-    :meth:`Recorder.event` writes it); ``only_if``: the record field that must
+    :meth:`Recorder.event` writes it); ``encoding``: ``protobuf`` or ``json``
+    (the message encoding, the schema's being ``protobuf`` or
+    ``jsonschema``); ``only_if``: the record field that must
     not be None for the step's message to be written; ``usual``: the values
     (after ``t``) most steps carry, which the recorder writes from pre-encoded
     bytes (a speed trick: about 1.5 k instructions a step for ``/disturbance``).
@@ -124,10 +137,15 @@ class Topic:
     description: str
     fields: tuple[Field, ...]
     per_step: bool = True
+    encoding: str = "protobuf"
     only_if: str | None = None
     usual: tuple[float | None, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.encoding not in ("protobuf", "json"):
+            raise ValueError(f"topic {self.name}: encoding must be protobuf or json")
+        if self.encoding == "protobuf" and len(self.fields) > 15:
+            raise ValueError(f"topic {self.name}: a one-byte protobuf tag holds 15 fields")
         if not self.per_step:
             return
         for name in (*self.sources, self.only_if):
@@ -261,6 +279,7 @@ TOPICS: Mapping[str, Topic] = MappingProxyType(
                     Field("detail", "object", "", "kind-specific details"),
                 ),
                 per_step=False,
+                encoding="json",
             ),
             Topic(
                 TRAFFIC_TOPIC,
@@ -273,6 +292,7 @@ TOPICS: Mapping[str, Topic] = MappingProxyType(
                     Field("v", "array", "m/s", "speed, in the order of ids", items="number"),
                 ),
                 per_step=False,
+                encoding="json",
             ),
         )
     }
@@ -299,3 +319,68 @@ def json_schema(topic: Topic) -> bytes:
         "required": [f.name for f in topic.fields],
     }
     return orjson.dumps(schema)
+
+
+_PROTO_TYPES = {
+    "number": descriptor_pb2.FieldDescriptorProto.TYPE_DOUBLE,
+    "boolean": descriptor_pb2.FieldDescriptorProto.TYPE_BOOL,
+    "string": descriptor_pb2.FieldDescriptorProto.TYPE_STRING,
+}
+
+
+def proto_schema(topic: Topic) -> bytes:
+    """Return the protobuf schema of ``topic``: a serialized ``FileDescriptorSet``.
+
+    proto2, so every field has presence (left out: null, as in JSON); field
+    numbers follow the table; each field's description and unit is its comment.
+    """
+    package, _, name = topic.schema_name.rpartition(".")
+    file = descriptor_pb2.FileDescriptorProto(
+        name=topic.schema_name.replace(".", "/") + ".proto", package=package, syntax="proto2"
+    )
+    message = file.message_type.add(name=name)
+    optional = descriptor_pb2.FieldDescriptorProto.LABEL_OPTIONAL
+    comment = file.source_code_info.location.add(path=[4, 0])
+    comment.leading_comments = f" {topic.description}\n"
+    for number, f in enumerate(topic.fields, 1):
+        if f.type not in _PROTO_TYPES:
+            raise ValueError(f"topic {topic.name}: field {f.name} of type {f.type} is not protobuf")
+        message.field.add(name=f.name, number=number, type=_PROTO_TYPES[f.type], label=optional)
+        text = f.description + (f" [{f.unit}]" if f.unit else "")
+        if text:
+            location = file.source_code_info.location.add(path=[4, 0, 2, number - 1])
+            location.leading_comments = f" {text}\n"
+    return descriptor_pb2.FileDescriptorSet(file=[file]).SerializeToString()
+
+
+class WireLayout(NamedTuple):
+    """Where each field of a bas_acc protobuf message sits, all fields written.
+
+    The recorder writes the numbers and booleans first, in table order (tag byte,
+    then 8 little-endian bytes or one 0/1 byte), then the strings (tag, length,
+    UTF-8), so every message of a topic has its fixed part at the same offsets
+    and a reader can decode a whole topic with numpy strides. ``fixed``: (field,
+    tag, offset of the value) in message order; ``struct``: the fixed part's
+    :mod:`struct` format (tag and value alternating); ``strings``: (field, tag).
+    """
+
+    fixed: tuple[tuple[Field, int, int], ...]
+    struct: str
+    size: int
+    strings: tuple[tuple[Field, int], ...]
+
+
+def wire_layout(topic: Topic, numbers: Mapping[str, int] | None = None) -> WireLayout:
+    """The :class:`WireLayout` of ``topic``'s messages (``numbers``: field numbers by name)."""
+    numbers = numbers or {f.name: k for k, f in enumerate(topic.fields, 1)}
+    fixed, strings, fmt, offset = [], [], "<", 0
+    for f in topic.fields:
+        if f.type == "number":
+            fixed.append((f, numbers[f.name] << 3 | 1, offset + 1))  # wire type 1: 64-bit
+            fmt, offset = fmt + "Bd", offset + 9
+        elif f.type == "boolean":
+            fixed.append((f, numbers[f.name] << 3, offset + 1))  # wire type 0: varint
+            fmt, offset = fmt + "B?", offset + 2
+        else:
+            strings.append((f, numbers[f.name] << 3 | 2))  # wire type 2: length-delimited
+    return WireLayout(tuple(fixed), fmt, offset, tuple(strings))
