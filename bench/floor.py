@@ -1,6 +1,6 @@
 """The writer floor: what logging a run costs with no recorder around the MCAP library.
 
-:func:`write_floor` writes the recorder's messages (one JSON message per
+:func:`write_floor` writes the recorder's messages (one protobuf message per
 per-step topic of ``TOPICS``, plus ``/scene`` at 10 Hz), encoded before the
 clock starts, straight through the same foxglove-sdk writer, options and flush
 policy the :class:`Recorder` uses. The recorder's cost is judged against it
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import sys
 import time
 from collections import defaultdict
@@ -21,13 +22,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import foxglove
-import orjson
 from foxglove.messages import SceneUpdate
 from mcap.reader import make_reader
 
 from bas_acc.log.recorder import DEFAULT_TAU_D, FLUSH_INTERVAL_NS, Recorder, open_writer
 from bas_acc.log.scene import encode_scene
-from bas_acc.log.topics import SCENE_TOPIC, TOPICS, StepRecord, json_schema
+from bas_acc.log.topics import SCENE_TOPIC, TOPICS, StepRecord, proto_schema, wire_layout
 
 __all__ = [
     "synthetic_steps",
@@ -38,7 +38,7 @@ __all__ = [
 ]
 
 DT = 0.01  # [s]
-_PREBUILT_STEPS = 2000  # distinct steps encoded ahead; longer runs cycle through them
+PREBUILT_STEPS = 2000  # distinct steps encoded ahead; longer runs cycle through them
 
 
 def synthetic_steps(n_steps: int, dt: float = DT) -> Iterator[StepRecord]:
@@ -77,19 +77,34 @@ def synthetic_steps(n_steps: int, dt: float = DT) -> Iterator[StepRecord]:
         )
 
 
-def step_messages(s: StepRecord) -> list[tuple[str, bytes]]:
-    """The JSON messages of one step as the topics table defines them (topic, bytes).
+def _field(tag: int, kind: str, value: object) -> bytes:
+    """One protobuf field as the contract writes it (None: NaN)."""
+    if kind == "string":
+        data = str(value).encode()
+        assert len(data) < 0x80, "the floor's ids are short"
+        return bytes((tag, len(data))) + data
+    if kind == "boolean":
+        return struct.pack("<B?", tag, bool(value))
+    return struct.pack("<Bd", tag, math.nan if value is None else value)
 
-    Each message is its own dict, encoded alone by orjson, straight from
-    ``TOPICS`` (field names, ``source``, ``only_if``): the reference the
-    recorder's generated code is checked against.
+
+def step_messages(s: StepRecord) -> list[tuple[str, bytes]]:
+    """The protobuf messages of one step as the topics table defines them (topic, bytes).
+
+    Each message field by field, straight from ``TOPICS`` (field names,
+    ``source``, ``only_if``) and :func:`~bas_acc.log.topics.wire_layout` (the
+    fields' order and tags): the reference the recorder's generated code is
+    checked against.
     """
     out = []
     for name, topic in TOPICS.items():
         if not topic.per_step or (topic.only_if and getattr(s, topic.only_if) is None):
             continue
-        body = {f.name: getattr(s, src) for f, src in zip(topic.fields, topic.sources, strict=True)}
-        out.append((name, orjson.dumps(body)))
+        source = dict(zip((f.name for f in topic.fields), topic.sources, strict=True))
+        layout = wire_layout(topic)
+        fields = [(f, tag) for f, tag, _ in layout.fixed] + list(layout.strings)
+        body = b"".join(_field(tag, f.type, getattr(s, source[f.name])) for f, tag in fields)
+        out.append((name, body))
     return out
 
 
@@ -101,7 +116,7 @@ def write_floor(
     The clock covers opening the file, every message, the once-a-second
     flushes and closing, exactly as the recorder's run would.
     """
-    steps = list(synthetic_steps(min(n_steps, _PREBUILT_STEPS), dt))
+    steps = list(synthetic_steps(min(n_steps, PREBUILT_STEPS), dt))
     encoded = [step_messages(s) for s in steps]
     ns_of = [round(i * dt * 1e9) for i in range(n_steps)]
     scene_every = round(0.1 / dt)
@@ -114,10 +129,14 @@ def write_floor(
     writer = open_writer(Path(path), context, compression)
     logs = {}
     for name, topic in TOPICS.items():
+        if not topic.per_step:
+            continue
         schema = foxglove.Schema(
-            name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
+            name=topic.schema_name, encoding="protobuf", data=proto_schema(topic)
         )
-        channel = foxglove.Channel(name, schema=schema, message_encoding="json", context=context)
+        channel = foxglove.Channel(
+            name, schema=schema, message_encoding="protobuf", context=context
+        )
         logs[name] = channel.base.log
     scene_log = foxglove.Channel(
         SCENE_TOPIC, schema=SceneUpdate.get_schema(), message_encoding="protobuf", context=context
@@ -146,7 +165,7 @@ def write_recorder(
     Steps go through :meth:`Recorder.record` as the co-simulation loop calls
     it: one plain tuple in :class:`StepRecord` order per step, its time ``i·dt``.
     """
-    steps = list(synthetic_steps(min(n_steps, _PREBUILT_STEPS), dt))
+    steps = list(synthetic_steps(min(n_steps, PREBUILT_STEPS), dt))
     times = [i * dt for i in range(n_steps)]
     n_pre = len(steps)
     rows = [tuple(s)[1:] for s in steps]
@@ -167,7 +186,7 @@ def _messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
     return out
 
 
-def check_same_messages(folder: Path, n_steps: int = _PREBUILT_STEPS + 500) -> None:
+def check_same_messages(folder: Path, n_steps: int = PREBUILT_STEPS + 500) -> None:
     """Exit with one line unless floor and recorder write the same messages (benches call it).
 
     Byte for byte over the first cycle of pre-built steps, the same log
@@ -179,7 +198,7 @@ def check_same_messages(folder: Path, n_steps: int = _PREBUILT_STEPS + 500) -> N
     floor = _messages(folder / "check-floor.mcap")
     recorder = _messages(folder / "check-recorder.mcap")
     recorder.pop("/events", None)
-    cycle_ns = round(_PREBUILT_STEPS * DT * 1e9)  # the floor repeats its messages after this
+    cycle_ns = round(PREBUILT_STEPS * DT * 1e9)  # the floor repeats its messages after this
     problems = (
         [] if set(floor) == set(recorder) else [f"topics {sorted(floor)}, {sorted(recorder)}"]
     )

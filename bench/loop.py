@@ -9,13 +9,21 @@
 Reports the real-time factor with logging (target ≥ 500×) and the recorder's
 cost inside the run, (with − without logging), against the floor (target ≤ 1.3×).
 Runs are interleaved and repeated; the minimum is the least noisy figure on a
-shared machine. Usage: ``python bench/loop.py [--repeats 11]``
+shared machine. ``--instructions`` counts instructions instead (valgrind's
+callgrind, fresh processes; deterministic where wall time is not): per step of
+(a) with and without logging, (Ir(11 s) − Ir(1 s)) / 1000 steps, and their ratio
+(issue #15's target: at most 1.6×). Usage::
+
+    python bench/loop.py [--repeats 11] [--instructions]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -26,10 +34,49 @@ from bas_acc.cosim.run import resolve_run_config, run
 DURATION = 100.0  # [s]
 
 
+def _instructions(record: bool, seconds: float) -> int:
+    """Instructions (callgrind) of one analytic paper run of ``seconds`` in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "callgrind.out"
+        cmd = [
+            "valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable,
+            __file__, "--child", f"{int(record)}:{seconds!r}:{Path(tmp) / 'run.mcap'}",
+        ]  # fmt: skip
+        env = {**os.environ, "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1"}
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        for line in out.read_text().splitlines():
+            if line.startswith(("totals:", "summary:")):
+                return int(line.split()[1])
+    raise RuntimeError("no instruction total in callgrind's output")
+
+
+def count_instructions() -> None:
+    """Print instructions per step with and without logging, and their ratio."""
+    per_step = {}
+    for record in (True, False):
+        long, short = _instructions(record, 11.0), _instructions(record, 1.0)
+        per_step[record] = (long - short) / 1000
+    print(
+        f"analytic paper, PIDB K2, instructions per step (callgrind, Ir(11 s) - Ir(1 s)): "
+        f"with logging {per_step[True]:,.0f}, without {per_step[False]:,.0f}: "
+        f"{per_step[True] / per_step[False]:.2f}x   (target <= 1.6x)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=11)
+    ap.add_argument("--instructions", action="store_true", help="count instructions (slow)")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:  # one run inside callgrind
+        record, seconds, path = args.child.split(":", 2)
+        cfg = resolve_run_config(world="analytic", duration=float(seconds), record=record == "1")
+        run(cfg, out=Path(path)) if record == "1" else run(cfg)
+        return
+    if args.instructions:
+        count_instructions()
+        return
     logged = resolve_run_config(world="analytic", duration=DURATION)
     bare = resolve_run_config(world="analytic", duration=DURATION, record=False)
     times: dict[str, list[float]] = {"with logging": [], "without logging": [], "floor": []}

@@ -1,43 +1,56 @@
-"""Reader benchmark: this tree's read_log against main's, the issue's baseline and plain mcap.
+"""Reader benchmark: this tree's read_log against earlier ones and plain mcap, one run.
 
-Writes a log of ``--steps`` steps with the Recorder (six JSON messages per step
-plus ``/scene`` at 10 Hz), then, interleaved and repeated (the order rotates
-each round), reads it in a fresh process each time with:
+Writes the same ``--steps`` steps (six per-step messages plus ``/scene`` at 10 Hz)
+twice: with this tree's Recorder (protobuf per-step topics) and with the Recorder
+of ``--json-writer`` (default ``a48e961``, the last JSON one), then, interleaved and
+repeated (the order rotates each round), reads them in a fresh process each time:
 
-- ``read_log`` of this tree;
-- ``read_log`` of each ``--against`` git revision (its ``bas_acc`` package
-  exported with ``git archive`` into a temporary folder, the same venv).
-  Defaults: ``main`` (main's reader now) and ``9ad0963``, main when issue #15
-  was filed (the end of session 3): the issue's "today's ``read_log``", which
-  it says runs at the python mcap StreamReader's pace. That is the 3x baseline;
-- the plain ``mcap`` library: one ``StreamReader`` pass with CRCs checked and
-  each JSON message decoded with ``orjson`` (what reading the values costs with
-  the library alone), and the same pass decoding nothing.
+- ``read_log`` of this tree on its own (protobuf) log, and on the JSON log (how
+  fast it still reads logs written before protobuf);
+- ``read_log`` of each ``--against`` revision on the JSON log (its ``bas_acc``
+  package exported with ``git archive``, the same venv). Defaults: ``a48e961``
+  (main before protobuf) and ``9ad0963``, main when issue #15 was filed: the
+  issue's "today's ``read_log``". That is the 3x baseline; what a user sees is a
+  run's log read by that run's version, so the ratio is protobuf-here over
+  JSON-there;
+- the plain ``mcap`` library: one ``StreamReader`` pass with CRCs checked, each
+  JSON message decoded with ``orjson`` (the JSON log), and the same pass over the
+  protobuf log decoding nothing.
 
-Each child times only its read (imports done before the clock starts, except
-what the reader imports lazily, e.g. pyarrow); the best CPU and wall time of
-each are printed with the ratio of this tree's CPU time to theirs. Usage::
+Each child times only its read (imports done before the clock starts); the best
+CPU and wall time of each are printed with the ratio of this tree's CPU time on
+its own log to theirs. Usage::
 
     python bench/read.py [--steps 100000] [--repeats 3] [--against REV ...]
-"""
-
 from __future__ import annotations
 
 import argparse
 import io
+import pickle
 import subprocess
 import sys
 import tarfile
 import tempfile
 from pathlib import Path
 
-from floor import write_recorder  # bench/floor.py
+from floor import DT, PREBUILT_STEPS, synthetic_steps, write_recorder  # bench/floor.py
 
 __all__ = ["export_revision", "time_child", "main"]
 
 REPO = Path(__file__).resolve().parents[1]
 BASELINE = "9ad0963"  # main when issue #15 was filed
-DEFAULT_AGAINST = ("main", BASELINE)
+JSON_WRITER = "a48e961"  # main before the per-step topics became protobuf
+DEFAULT_AGAINST = (JSON_WRITER, BASELINE)
+_WRITE = """
+import pickle, sys
+sys.path.insert(0, sys.argv[1])
+from bas_acc.log.recorder import Recorder
+with open(sys.argv[2], "rb") as f:
+    steps, dt, tau_d = pickle.load(f)
+with Recorder(sys.argv[3], {"dt": dt, "tau_d": tau_d}) as rec:
+    for s in steps:
+        rec.record(s)
+"""
 _READ_LOG = """
 import sys, time
 sys.path.insert(0, sys.argv[1])
@@ -62,7 +75,7 @@ with open(sys.argv[2], "rb") as f:
             n += 1
             if decode and r.channel_id in json_ids:
                 orjson.loads(r.data)
-        elif kind is Channel and r.message_encoding == "json":
+        elif kind is Channel and r.message_encoding == "json" and decode:
             json_ids.add(r.id)
 cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
 print(cpu, wall, n)
@@ -94,38 +107,57 @@ def time_child(script: str, arg: str, path: Path) -> tuple[float, float, int]:
     return float(cpu), float(wall), int(n)
 
 
+def _write_with(rev: str, n_steps: int, tmp: Path, path: Path) -> None:
+    """Write the steps of :func:`write_recorder` with revision ``rev``'s Recorder."""
+    rows = [tuple(s)[1:] for s in synthetic_steps(min(n_steps, PREBUILT_STEPS), DT)]
+    steps = [(i * DT, *rows[i % len(rows)]) for i in range(n_steps)]  # as write_recorder
+    data = tmp / "steps.pickle"
+    data.write_bytes(pickle.dumps((steps, DT, 1.8)))
+    root = export_revision(rev, tmp / "writer")
+    subprocess.run([sys.executable, "-c", _WRITE, str(root), str(data), str(path)], check=True)
+
+
 def main() -> None:
     """Print the best CPU and wall time of each reader and their ratios to this tree's."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--against", action="append", help="git revision (repeatable)")
+    parser.add_argument("--json-writer", default=JSON_WRITER, help="revision writing the JSON log")
     args = parser.parse_args()
     against = args.against or list(DEFAULT_AGAINST)
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "read.mcap"
-        write_recorder(path, args.steps)
-        size = path.stat().st_size
-        readers: dict[str, tuple[str, str]] = {"read_log, this tree": (_READ_LOG, str(REPO))}
+        ours, json_log = Path(tmp) / "protobuf.mcap", Path(tmp) / "json.mcap"
+        write_recorder(ours, args.steps)
+        _write_with(args.json_writer, args.steps, Path(tmp), json_log)
+        sizes = {"protobuf": ours.stat().st_size, "json": json_log.stat().st_size}
+        here = str(REPO)
+        readers: dict[str, tuple[str, str, Path]] = {
+            "read_log, this tree (protobuf log)": (_READ_LOG, here, ours),
+            "read_log, this tree (JSON log)": (_READ_LOG, here, json_log),
+        }
         for rev in against:
             label = f"read_log, {rev}" + (" (#15's baseline)" if rev == BASELINE else "")
-            readers[label] = (_READ_LOG, str(export_revision(rev, Path(tmp))))
-        readers["mcap StreamReader + orjson"] = (_MCAP, "decode")
-        readers["mcap StreamReader, no decoding"] = (_MCAP, "count")
+            readers[label] = (_READ_LOG, str(export_revision(rev, Path(tmp))), json_log)
+        readers["mcap StreamReader + orjson (JSON log)"] = (_MCAP, "decode", json_log)
+        readers["mcap StreamReader, no decoding (protobuf)"] = (_MCAP, "count", ours)
         names = list(readers)
         cpu: dict[str, list[float]] = {name: [] for name in names}
         wall: dict[str, list[float]] = {name: [] for name in names}
         counts = set()
         for r in range(args.repeats):
             for name in names[r % len(names) :] + names[: r % len(names)]:
-                c, w, n = time_child(*readers[name], path)
+                c, w, n = time_child(*readers[name])
                 counts.add(n)
                 cpu[name].append(c)
                 wall[name].append(w)
     if len(counts) != 1:
         raise SystemExit(f"the readers counted different numbers of messages: {sorted(counts)}")
     (n,) = counts
-    print(f"{n} messages ({args.steps} steps, {size} bytes), best of {args.repeats}, interleaved:")
+    print(
+        f"{n} messages ({args.steps} steps; protobuf log {sizes['protobuf']} bytes, JSON log "
+        f"{sizes['json']}), best of {args.repeats}, interleaved:"
+    )
     ours = min(cpu[names[0]])
     for name in names:
         best = min(cpu[name])

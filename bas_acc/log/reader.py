@@ -264,7 +264,8 @@ class _ProtoColumns(_Columns):
         try:
             values = self.proto.decode_one(data)
         except ValueError as exc:
-            raise LogError(f"{self.label} message at log time {log_time / 1e9:.3f} s is {exc}")
+            at = f"at log time {log_time / 1e9:.3f} s"
+            raise LogError(f"{self.label} message {at} is {exc}") from None
         self.rows.append(values)
         self.ns.append(log_time)
         if len(self.rows) >= _FLUSH:
@@ -339,8 +340,7 @@ def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> lis
     if channel.message_encoding not in allowed:
         raise LogError(
             f"{path.name}: {channel.topic} has message encoding "
-            f"{channel.message_encoding!r}, the bas_acc contract says "
-            + " or ".join(allowed)
+            f"{channel.message_encoding!r}, the bas_acc contract says " + " or ".join(allowed)
         )
     if channel.message_encoding == "protobuf":
         return [

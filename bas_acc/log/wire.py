@@ -103,6 +103,10 @@ class ProtoTopic:
             value = getattr(message, name)
             if kind == "number" and not np.isfinite(value):
                 value = None
+            elif kind == "string" and not isinstance(value, str):  # proto2 keeps bad UTF-8
+                raise ValueError(
+                    f"not a protobuf message of its schema (field {name!r} is not UTF-8)"
+                )
             values.append(value)
         return tuple(values)
 

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import pytest
+import raw_mcap
 import typer
-from mcap.reader import make_reader
 from typer.testing import CliRunner, Result
 
 from bas_acc.cli.logs import LOG_COMMANDS
@@ -60,12 +59,9 @@ def pidb_log(logs_dir: Path) -> Path:
 
 
 def raw_messages(path: Path, topic: str) -> list[tuple[int, dict[str, Any]]]:
-    """``(log_time_ns, message)`` of ``topic``, read with mcap's own reader and json."""
-    with path.open("rb") as f:
-        return [
-            (m.log_time, json.loads(m.data))
-            for _, _, m in make_reader(f).iter_messages(topics=[topic])
-        ]
+    """``(log_time_ns, message)`` of ``topic``, read with mcap's reader and the official
+    decoders (``tests/raw_mcap.py``)."""
+    return [(ns, m) for _, ns, m in raw_mcap.raw_messages(path, [topic])]
 
 
 @pytest.fixture(scope="session")

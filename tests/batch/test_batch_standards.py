@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import pyarrow.parquet as pq
-from mcap.reader import make_reader
+from raw_mcap import raw_messages
 
 from bas_acc.batch import batch_report
 
@@ -15,9 +14,8 @@ from bas_acc.batch import batch_report
 def _raw_min_ttc(path: Path) -> float | None:
     """Min TTC from the raw /acc/gap, /ego/state and /lead/state messages (mcap's reader)."""
     msgs: dict[str, dict[int, dict]] = {"/acc/gap": {}, "/ego/state": {}, "/lead/state": {}}
-    with path.open("rb") as f:
-        for _, ch, m in make_reader(f).iter_messages(topics=list(msgs)):
-            msgs[ch.topic][m.log_time] = json.loads(m.data)
+    for topic, ns, message in raw_messages(path, list(msgs)):
+        msgs[topic][ns] = message
     ttcs = []
     for ns, g in msgs["/acc/gap"].items():
         dv = msgs["/ego/state"][ns]["v"] - msgs["/lead/state"][ns]["v"]

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
+from raw_mcap import by_topic, raw_data
 from typer.testing import CliRunner
 
 from bas_acc.analysis import check_headway, summarize
@@ -27,16 +27,12 @@ def _run(tmp_path, name, **given):
 
 @functools.lru_cache(maxsize=4)
 def _raw(path):
-    """Every message's bytes by topic, read with mcap's own reader (once per file)."""
-    out: dict[str, list[tuple[int, bytes]]] = {}
-    with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-            out.setdefault(channel.topic, []).append((message.log_time, message.data))
-    return out
+    """Every message decoded, by topic (mcap's reader, the official decoders; once per file)."""
+    return by_topic(path)
 
 
 def _speeds(path, topic):
-    return np.array([json.loads(data)["v"] for _, data in _raw(path)[topic]])
+    return np.array([data["v"] for _, data in _raw(path)[topic]])
 
 
 @pytest.fixture(scope="module")
@@ -50,8 +46,8 @@ def test_pidb_keeps_h_positive_for_every_vehicle_from_the_raw_log(paper5):
     raw = _raw(paper5.path)
     tau = 1.8
     for i in range(1, 6):
-        gap = [json.loads(d) for _, d in raw[f"/f{i}/acc/gap"]]
-        ego = [json.loads(d) for _, d in raw[f"/f{i}/ego/state"]]
+        gap = [d for _, d in raw[f"/f{i}/acc/gap"]]
+        ego = [d for _, d in raw[f"/f{i}/ego/state"]]
         assert len(gap) == len(ego) == 10001
         D = np.array([g["D"] for g in gap])
         v = np.array([e["v"] for e in ego])
@@ -60,9 +56,9 @@ def test_pidb_keeps_h_positive_for_every_vehicle_from_the_raw_log(paper5):
         # the gap is the predecessor's rear bumper minus this front bumper
         x = np.array([e["x"] for e in ego])
         if i == 1:
-            ahead = np.array([json.loads(d)["x"] for _, d in raw["/f1/lead/state"]])
+            ahead = np.array([d["x"] for _, d in raw["/f1/lead/state"]])
         else:
-            ahead = np.array([json.loads(d)["x"] for _, d in raw[f"/f{i - 1}/ego/state"]])
+            ahead = np.array([d["x"] for _, d in raw[f"/f{i - 1}/ego/state"]])
             ahead = ahead - VEHICLE_LENGTH
         np.testing.assert_allclose(D, ahead - x, rtol=0, atol=1e-9)
         # every follower starts at the lead's speed, 150 m behind its predecessor
@@ -113,7 +109,7 @@ def test_a_platoon_of_one_is_the_single_follower_run(tmp_path):
     given = dict(lead=SINE, initial="15,15,40", duration=30)
     one = _run(tmp_path, "one", platoon=1, **given)
     single = _run(tmp_path, "single", **given)
-    a, b = _raw(one.path), _raw(single.path)
+    a, b = raw_data(one.path), raw_data(single.path)
     assert not any(t.startswith("/f") for t in b)  # today's layout: no namespaces
     for topic in STEP_TOPICS:  # the same messages, byte for byte, under /f1
         assert a[f"/f1{topic}"] == b[topic], topic
@@ -209,7 +205,7 @@ def test_scene_shows_every_vehicle(paper5):
     assert set(entities) == {"lead", *names, *(f"{n}/safe_zone" for n in names)}
     # each follower's box ends at its logged front bumper at that time
     for n in names:
-        ego = [json.loads(d) for t, d in raw[f"/{n}/ego/state"] if t == log_time][0]
+        ego = [d for t, d in raw[f"/{n}/ego/state"] if t == log_time][0]
         (cube,) = entities[n]["cubes"]
         front = cube["pose"]["position"]["x"] + 0.5 * cube["size"]["x"]
         assert front == pytest.approx(ego["x"], abs=1e-9)

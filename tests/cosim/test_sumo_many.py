@@ -12,9 +12,9 @@ import json
 import re
 
 import numpy as np
-import orjson
 import pytest
 from mcap.reader import make_reader
+from raw_mcap import decoder
 from typer.testing import CliRunner
 
 from bas_acc.analysis import check_headway, summarize
@@ -31,14 +31,15 @@ def _run(path, **given):
 
 
 class _Topics(dict):
-    """Topic -> its messages, each decoded from JSON on first use."""
+    """Topic -> its messages, each decoded on first use (json, or protobuf: raw_mcap)."""
 
-    def __init__(self, data):
+    def __init__(self, data, decoders):
         super().__init__()
         self._data = data
+        self._decoders = decoders
 
     def __missing__(self, topic):
-        value = self[topic] = [orjson.loads(d) for d in self._data[topic]]
+        value = self[topic] = list(map(self._decoders[topic], self._data[topic]))
         return value
 
     def __iter__(self):
@@ -53,15 +54,19 @@ class _Topics(dict):
 
 @functools.lru_cache(maxsize=8)
 def _raw(path):
-    """Every JSON message by topic, decoded when asked for; the run metadata (mcap's reader)."""
+    """Every message by topic, decoded when asked for; the run metadata (mcap's reader)."""
     data: dict[str, list[bytes]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)
-        for _, channel, message in reader.iter_messages():
-            if channel.message_encoding == "json":
-                data.setdefault(channel.topic, []).append(message.data)
+        decoders = {}
+        for schema, channel, message in reader.iter_messages():
+            if channel.topic.endswith("/scene"):
+                continue
+            if channel.topic not in decoders:
+                decoders[channel.topic] = decoder(channel.message_encoding, schema)
+            data.setdefault(channel.topic, []).append(message.data)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
-    return _Topics(data), json.loads(meta["run"]["config"])
+    return _Topics(data, decoders), json.loads(meta["run"]["config"])
 
 
 def _h(topics, name, tau):

@@ -3,15 +3,17 @@
 Every bundled scenario's log (the SUMO scenarios, the analytic paper run with PID
 and its collision, the highway-env world) is read by ``read_log`` and, as a
 reference, by the ``mcap`` library (``make_reader`` with CRCs checked, each
-message decoded with orjson on its own) and by the official TypeScript stream
-reader (``tests/log/mcap_ts/dump.mjs``: each message's topic, log time and text,
-decoded here with orjson). Every array read_log returns must equal the
-reference's values field by field (floats compared as bytes, null as NaN).
+message decoded on its own: json, or mcap-protobuf-support for the protobuf
+per-step topics, ``tests/raw_mcap.py``) and by the official TypeScript stream
+reader (``tests/log/mcap_ts/dump.mjs``: each message's topic, log time and
+JSON text or, for protobuf, its fields as protobufjs decodes them). Every array
+read_log returns must equal the reference's values field by field (floats compared
+as bytes, null as NaN).
 Truncated copies read as a prefix of the full read with the messages the
 references saw before the cut; corrupt copies are refused by all three; and the
 chunk path gives exactly what the message-by-message path gives (same arrays, or
-the same error) on damaged copies and on JSON laid out in ways our writer never
-does.
+the same error) on damaged copies and on JSON and protobuf laid out in ways our
+writer never does.
 """
 
 from __future__ import annotations
@@ -30,9 +32,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message
+from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
+from raw_mcap import decoder
 from test_independent_reader import NODE_TIMEOUT, ts_reader  # noqa: F401 - the fixture
 
 from bas_acc.cosim.run import resolve_run_config, run
@@ -44,7 +47,14 @@ DUMP_MJS = Path(__file__).resolve().parent / "mcap_ts" / "dump.mjs"
 SUMO_SCENARIOS = ("paper", "emergency_brake", "highway_merge", "ring")
 HIGHWAY = {"env": "highway-v0", "vehicles_count": 10, "lanes_count": 3}
 
-Messages = dict[str, list[tuple[int, bytes | None]]]  # topic -> (log time, data)
+Messages = dict[str, list[tuple[int, Any]]]  # topic -> (log time, decoded message or None)
+
+
+def _decoded(channel: Channel, schema: Schema | None, data: bytes) -> Any:
+    """The message as the official decoders give it (None for /scene: not read as columns)."""
+    if channel.topic == SCENE_TOPIC or channel.message_encoding not in ("json", "protobuf"):
+        return None
+    return decoder(channel.message_encoding, schema)(data)
 
 
 # -- references ----------------------------------------------------------------------------
@@ -54,9 +64,8 @@ def mcap_messages(path: Path) -> Messages:
     """Every message of a complete file, by the mcap library (CRCs checked)."""
     out: Messages = defaultdict(list)
     with path.open("rb") as f:
-        for _, channel, message in make_reader(f, validate_crcs=True).iter_messages():
-            data = message.data if channel.message_encoding == "json" else None
-            out[channel.topic].append((message.log_time, data))
+        for schema, channel, message in make_reader(f, validate_crcs=True).iter_messages():
+            out[channel.topic].append((message.log_time, _decoded(channel, schema, message.data)))
     return out
 
 
@@ -64,14 +73,18 @@ def mcap_stream_prefix(path: Path) -> Messages:
     """The messages mcap's StreamReader yields before a cut file ends (no CRC error allowed)."""
     out: Messages = defaultdict(list)
     channels: dict[int, Channel] = {}
+    schemas: dict[int, Schema] = {}
     with path.open("rb") as f:
         try:
             for record in StreamReader(f, validate_crcs=True).records:
-                if type(record) is Channel:
+                if type(record) is Schema:
+                    schemas[record.id] = record
+                elif type(record) is Channel:
                     channels[record.id] = record
                 elif type(record) is Message:
                     channel = channels[record.channel_id]
-                    data = record.data if channel.message_encoding == "json" else None
+                    schema = schemas.get(channel.schema_id)
+                    data = _decoded(channel, schema, record.data)
                     out[channel.topic].append((record.log_time, data))
         except McapError as exc:  # the cut: anything but a CRC mismatch
             assert "crc" not in str(exc).lower(), exc
@@ -92,7 +105,7 @@ def ts_messages(path: Path) -> tuple[Messages, bool] | None:
     out: Messages = defaultdict(list)
     for line in lines[:-1]:
         m = json.loads(line)
-        data = None if m["data"] is None else m["data"].encode()
+        data = json.loads(m["data"]) if isinstance(m["data"], str) else m["data"]
         out[m["topic"]].append((int(m["log_time"]), data))
     return out, json.loads(lines[-1])["complete"]
 
@@ -124,7 +137,7 @@ def assert_matches(log: Any, messages: Messages) -> None:
         assert log.counts[topic] == len(items), topic
     for topic, arrays in log.topics.items():
         items = messages[topic]
-        bodies = [orjson.loads(data) for _, data in items]
+        bodies = [data for _, data in items]
         ns = np.array([t for t, _ in items], dtype=np.int64)
         for name, column in arrays.items():
             values = [b.get(name) for b in bodies]
@@ -229,25 +242,35 @@ def test_every_scenario_agrees_with_mcap_and_typescript(ts_reader, logs, name): 
 
 
 def test_the_chunk_path_is_taken(logs, monkeypatch):
-    """The comparisons above test the columnar decoder, not only the fallback."""
-    from bas_acc.log import columnar
+    """The comparisons above test the whole-topic decoders, not only the fallback."""
+    from bas_acc.log import columnar, wire
 
     results = []
-    original = columnar.decode_columns
+    original, original_many = columnar.decode_columns, wire.ProtoTopic.decode_many
 
     def spy(*args: Any) -> Any:
         results.append(original(*args))
         return results[-1]
 
+    def spy_many(self: Any, *args: Any) -> Any:
+        results.append(out := original_many(self, *args))
+        return None if out is None else out
+
     monkeypatch.setattr(reader_module, "decode_columns", spy)
-    json_messages = 0
+    monkeypatch.setattr(wire.ProtoTopic, "decode_many", spy_many)
+    decoded = 0
     for name in ALL_LOGS:
         log = read_log(logs[name])
-        json_messages += sum(log.counts.values()) - log.counts[SCENE_TOPIC]
-    columnar_messages = sum(len(v["t"]) for r in results if r is not None for v in r.values())
-    # the rest: the first chunk (it holds the schemas and channels), and the groups of
-    # chunks with an event whose detail is an object (those go message by message)
-    assert columnar_messages > 0.8 * json_messages
+        decoded += sum(log.counts.values()) - log.counts[SCENE_TOPIC]
+    at_once = 0
+    for r in results:
+        if r is not None and "t" in r:  # a protobuf topic's arrays
+            at_once += len(r["t"])
+        elif r is not None:  # JSON: channel id -> field -> values
+            at_once += sum(len(v["t"]) for v in r.values())
+    # the rest: /traffic (lists, message by message) and the chunks with an event whose
+    # detail is an object
+    assert at_once > 0.8 * decoded
 
 
 def _chunk_offsets(path: Path) -> list[tuple[int, int]]:
@@ -380,3 +403,79 @@ def test_odd_json_gives_what_the_message_path_gives(tmp_path, layout, schema):
     kind, log = outcome(read_log, path)
     if kind == "ok":
         assert_matches(log, mcap_messages(path))
+
+
+# -- protobuf our writer never writes ------------------------------------------------------
+
+
+def _double(number: int, value: float) -> bytes:
+    return struct.pack("<Bd", number << 3 | 1, value)
+
+
+def _text(number: int, value: bytes) -> bytes:
+    assert len(value) < 0x4000
+    n = len(value)
+    size = bytes([n]) if n < 0x80 else bytes([n & 0x7F | 0x80, n >> 7])
+    return bytes([number << 3 | 2]) + size + value
+
+
+def _lead(t: float, *, order: str = "txvai", x: float = 5.0, lead: bytes = b"lead") -> bytes:
+    """A /lead/state message (fields t=1, id=2, x=3, v=4, a=5) in the given field order."""
+    parts = {"t": _double(1, t), "i": _text(2, lead), "x": _double(3, x)}
+    parts.update(v=_double(4, 2.5), a=_double(5, -0.5))
+    return b"".join(parts[k] for k in order)
+
+
+ODD_PROTOBUF = {
+    "ours": lambda t: _lead(t),
+    "reordered": lambda t: _lead(t, order="itxva"),
+    "missing field": lambda t: _lead(t, order="tiva"),
+    "missing t": lambda t: _lead(t, order="ixva"),
+    "duplicate field (the last counts)": lambda t: _lead(t) + _double(3, 9.5),
+    "unknown field": lambda t: _lead(t) + b"\x48\x07",  # field 9, varint 7
+    "long id": lambda t: _lead(t, lead=b"v" * 200),
+    "id not UTF-8": lambda t: _lead(t, lead=b"\xff\xfe"),
+    "not finite": lambda t: _lead(t, x=float("inf")),
+    "cut short": lambda t: _lead(t)[:-3],
+    "t with another wire type": lambda t: b"\x08\x05" + _lead(t)[9:],
+    "empty": lambda t: b"",
+}
+
+
+def _foreign_proto(path: Path, make: Any) -> Path:
+    """A file of /lead/state protobuf messages from ``make(t)``, every other one ours."""
+    from bas_acc.log.topics import TOPICS, proto_schema
+
+    topic = TOPICS["/lead/state"]
+    with path.open("wb") as f:
+        writer = Writer(f, chunk_size=2048)
+        writer.start()
+        sid = writer.register_schema(topic.schema_name, "protobuf", proto_schema(topic))
+        cid = writer.register_channel(topic.name, "protobuf", sid)
+        for i in range(600):
+            t = i / 100
+            body = make(t) if i % 2 else _lead(t)
+            writer.add_message(cid, log_time=i * 10_000_000, data=body, publish_time=0)
+        writer.finish()
+    return path
+
+
+@pytest.mark.parametrize("layout", sorted(ODD_PROTOBUF))
+def test_odd_protobuf_gives_what_the_message_path_and_the_official_decoders_give(
+    ts_reader,  # noqa: F811
+    tmp_path,
+    layout,
+):
+    path = _foreign_proto(tmp_path / "odd.mcap", ODD_PROTOBUF[layout])
+    assert_same_outcome(path)
+    kind, log = outcome(read_log, path)
+    if layout in ("ours", "reordered", "duplicate field (the last counts)", "unknown field",
+                  "long id", "not finite", "missing field"):  # fmt: skip
+        assert kind == "ok", log
+        assert_matches(log, mcap_messages(path))
+        seen = ts_messages(path)
+        assert seen is not None
+        assert_matches(log, seen[0])
+    else:
+        assert kind == "LogError", kind
+        assert "/lead/state" in log and "log time 0.010 s" in log, log

@@ -2,8 +2,12 @@
 
 The recorder's ``record`` is generated from ``TOPICS`` (each field names the
 ``StepRecord`` field it is written from). The reference here is independent of
-that code: each message built as its own dict from the table and encoded alone
-by orjson; the file is read back with the ``mcap`` library, not our reader.
+that code: each message built by the protobuf library from the schema in the
+file, every field set from the table (None as NaN), and serialized by it; the
+file is read back with the ``mcap`` library, not our reader. A topic without a
+string field must match byte for byte (the protobuf library writes fields in
+number order, as the recorder does); ``/lead/state``, whose id the recorder
+writes last, field for field.
 """
 
 from __future__ import annotations
@@ -12,12 +16,12 @@ import math
 import re
 from collections import defaultdict
 
-import orjson
 import pytest
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from bas_acc.log.recorder import Recorder
-from bas_acc.log.topics import TOPICS, Field, StepRecord, Topic, step_fields
+from bas_acc.log.topics import TOPICS, Field, StepRecord, Topic, step_fields, wire_layout
 
 DT = 0.01
 IDS = ["lead", "a},{b", 'q"uo}te', "ünï,code", "lead"]
@@ -46,15 +50,26 @@ def steps(n: int = 60) -> list[StepRecord]:
     return out
 
 
-def expected_messages(s: StepRecord) -> list[tuple[str, bytes]]:
-    """Each per-step topic's message from the table, its own dict encoded alone."""
-    out = []
-    for name, topic in TOPICS.items():
-        if not topic.per_step or (topic.only_if and getattr(s, topic.only_if) is None):
-            continue
-        body = {f.name: getattr(s, f.source or f.name) for f in topic.fields}
-        out.append((name, orjson.dumps(body)))
+def message_classes(path) -> dict[str, type]:
+    """Each per-step topic's message class, by the protobuf library from the file's schema."""
+    out = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.topic in TOPICS and channel.topic not in out:
+                out[channel.topic] = type(DecoderFactory().decoder_for("protobuf", schema)(
+                    message.data
+                ))  # fmt: skip
     return out
+
+
+def expected_message(cls: type, topic, s: StepRecord) -> object:
+    """``topic``'s message of step ``s``, every field set from the table (None: NaN)."""
+    values = {}
+    for f in topic.fields:
+        value = getattr(s, f.source or f.name)
+        values[f.name] = math.nan if value is None and f.type == "number" else value
+    return cls(**values)
 
 
 def messages(path) -> dict[str, list[tuple[int, bytes]]]:
@@ -78,19 +93,32 @@ def test_recorder_writes_each_message_as_the_table_defines_it(tmp_path, form):
             else:
                 rec.record_step(**s._asdict())
     got = messages(path)
-    expected = defaultdict(list)
-    for s in records:
-        for topic, data in expected_messages(s):
-            expected[topic].append((round(s.t * 1e9), data))
-    assert set(got) - {"/scene", "/events"} == set(expected)
-    assert set(expected) == {n for n, t in TOPICS.items() if t.per_step}
-    for topic, msgs in expected.items():
-        assert got[topic] == msgs, topic
+    classes = message_classes(path)
+    per_step = {n for n, t in TOPICS.items() if t.per_step}
+    assert set(got) - {"/scene", "/events"} == per_step == set(classes)
+    for name in sorted(per_step):
+        topic = TOPICS[name]
+        written = [s for s in records if not (topic.only_if and getattr(s, topic.only_if) is None)]
+        assert [ns for ns, _ in got[name]] == [round(s.t * 1e9) for s in written], name
+        layout = wire_layout(topic)
+        for (_, data), s in zip(got[name], written, strict=True):
+            expected = expected_message(classes[name], topic, s)
+            if not layout.strings:
+                assert data == expected.SerializeToString(), (name, s.t)
+            else:
+                parsed = classes[name].FromString(data)
+                for f in topic.fields:
+                    a, b = getattr(parsed, f.name), getattr(expected, f.name)
+                    assert a == b or (a != a and b != b), (name, f.name, s.t)
+                id_bytes = len(s.lead_id.encode())
+                assert len(data) == layout.size + 2 + id_bytes  # the layout the reader expects
     assert len(got["/acc/gap"]) == len(records) - len(range(5, 60, 17))
-    assert b'"z":null,"beta":null' in got["/acc/bas"][3][1]  # NaN and inf: null
-    # both ways of writing /disturbance and /acc/bas (pre-encoded usual values, or encoded)
-    assert {m[1].endswith(b',"sensor_v":0.0}') for m in got["/disturbance"]} == {True, False}
-    assert {m[1].endswith(b',"z":null,"beta":null}') for m in got["/acc/bas"]} == {True, False}
+    assert {len(data) for _, data in got["/acc/bas"]} == {wire_layout(TOPICS["/acc/bas"]).size}
+    # both ways of writing /disturbance and /acc/bas (pre-encoded usual values, or encoded):
+    # both happened, and both matched the protobuf library above
+    zeros = {records[i].d_actuator == 0.0 for i in range(len(records))}
+    nulls = {records[i].z is None for i in range(len(records))}
+    assert zeros == nulls == {True, False}
 
 
 def test_every_step_record_field_is_written_by_a_topic():

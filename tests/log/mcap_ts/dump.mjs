@@ -2,7 +2,9 @@
 // Read one MCAP file record by record with the official TypeScript stream reader
 // (@mcap/core McapStreamReader, chunk CRCs checked) and print every message it yields, one
 // JSON line each: {"topic", "log_time" (nanoseconds, as a string), "data"} with the data
-// as UTF-8 text for JSON channels and null for the others (e.g. /scene, protobuf). The last
+// as UTF-8 text for JSON channels, the message decoded by protobufjs from the file's schema
+// for the protobuf per-step topics (its fields as JSON; NaN and infinities print as null),
+// and null for the others (/scene). The last
 // line is {"complete": true|false}: false when the file ended before its footer and closing
 // magic (a truncated file: every complete record before the cut was printed).
 //
@@ -14,6 +16,8 @@ import { open } from "node:fs/promises";
 
 import { McapStreamReader } from "@mcap/core";
 import { loadDecompressHandlers } from "@mcap/support";
+import protobuf from "protobufjs";
+import descriptor from "protobufjs/ext/descriptor/index.js";
 
 const READ_SIZE = 1 << 20;
 
@@ -25,6 +29,8 @@ async function main(argv) {
   const decompressHandlers = await loadDecompressHandlers();
   const reader = new McapStreamReader({ decompressHandlers, validateCrcs: true });
   const channels = new Map();
+  const schemas = new Map();
+  const types = new Map(); // channel id -> protobufjs Type
   const decoder = new TextDecoder("utf-8", { fatal: true });
   const handle = await open(argv[0], "r");
   const lines = [];
@@ -38,14 +44,27 @@ async function main(argv) {
       }
       reader.append(buffer.subarray(0, bytesRead));
       for (let record; (record = reader.nextRecord()); ) {
-        if (record.type === "Channel") {
+        if (record.type === "Schema") {
+          schemas.set(record.id, record);
+        } else if (record.type === "Channel") {
           channels.set(record.id, record);
+          const schema = schemas.get(record.schemaId);
+          if (record.messageEncoding === "protobuf" && record.topic !== "/scene" && schema) {
+            const set = descriptor.FileDescriptorSet.decode(schema.data);
+            types.set(record.id, protobuf.Root.fromDescriptor(set).lookupType(schema.name));
+          }
         } else if (record.type === "Message") {
           const channel = channels.get(record.channelId);
           if (channel == undefined) {
             throw new Error(`message on channel ${record.channelId} before its channel record`);
           }
-          const data = channel.messageEncoding === "json" ? decoder.decode(record.data) : null;
+          const type = types.get(record.channelId);
+          const data =
+            channel.messageEncoding === "json"
+              ? decoder.decode(record.data)
+              : type
+                ? type.toObject(type.decode(record.data), { longs: String })
+                : null;
           lines.push(
             JSON.stringify({ topic: channel.topic, log_time: String(record.logTime), data }),
           );
