@@ -20,8 +20,7 @@ from typing import Any
 import numpy as np
 
 from bas_acc.analysis import summarize
-from bas_acc.analysis.platoon_log import STRING_TOLERANCE, string_summary
-from bas_acc.analysis.string_stability import amplification_l2, amplification_peak
+from bas_acc.analysis.platoon_log import STRING_TOLERANCE, string_of, string_summary
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.log import read_log
 
@@ -206,42 +205,16 @@ def string_gains(
 ) -> dict[str, Any]:
     """The ``string`` summary of speeds sampled at common times (lead first), as a log's.
 
-    The same definitions as :func:`bas_acc.analysis.platoon_log.string_summary`: the gains
-    of the last car against the first, both gains per neighbouring pair, ``stable`` when
-    every pair gain is ≤ 1 + STRING_TOLERANCE (None when the lead's speed does not vary);
-    with ``t_from`` only the samples at times ``t`` ≥ ``t_from``.
+    :func:`bas_acc.analysis.platoon_log.string_of` on the speeds, as
+    :func:`~bas_acc.analysis.platoon_log.string_summary` gives it for a log; with
+    ``t_from`` only the samples at times ``t`` ≥ ``t_from``.
     """
+    out: dict[str, Any] = {"tolerance": STRING_TOLERANCE}
     if t_from is not None:
         keep = np.asarray(t) >= t_from
         speeds = [np.asarray(v)[keep] for v in speeds]
-
-    def gains(a: np.ndarray, b: np.ndarray) -> dict[str, float | None]:
-        out = {
-            "amplification_peak": amplification_peak(a, b),
-            "amplification_l2": amplification_l2(a, b),
-        }
-        return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
-
-    pairs = [
-        {"from": names[i], "to": names[i + 1], **gains(speeds[i], speeds[i + 1])}
-        for i in range(len(speeds) - 1)
-    ]
-    out: dict[str, Any] = {"tolerance": STRING_TOLERANCE, **gains(speeds[0], speeds[-1])}
-    if t_from is not None:
         out["t_from"] = float(t_from)
-    out.update(first=names[0], last=names[-1], samples=int(speeds[0].size), pairs=pairs)
-    if np.ptp(speeds[0]) < 1e-9:
-        out.update(
-            stable=None, unjudged="the lead's speed does not vary: no disturbance to amplify"
-        )
-        return out
-    limit = 1.0 + STRING_TOLERANCE
-    out["stable"] = all(
-        g is not None and g <= limit
-        for p in pairs
-        for g in (p["amplification_peak"], p["amplification_l2"])
-    )
-    out["unjudged"] = None
+    out.update(string_of(names, speeds))
     return out
 
 

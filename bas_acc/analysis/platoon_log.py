@@ -30,6 +30,7 @@ __all__ = [
     "STRING_TOLERANCE",
     "platoon_vehicles",
     "vehicle_log",
+    "string_of",
     "string_summary",
     "string_unstable_reason",
 ]
@@ -137,13 +138,25 @@ def string_summary(log: Any, t_from: float | None = None) -> dict[str, Any]:
             **out, "amplification_peak": None, "amplification_l2": None, "pairs": [],
             "stable": None, "unjudged": got,
         }  # fmt: skip
-    names, speeds = got
+    out.update(string_of(*got))
+    return out
+
+
+def string_of(names: list[str], speeds: list[np.ndarray]) -> dict[str, Any]:
+    """The string ``names[0]`` (the lead) → … → ``names[-1]``: its gains and ``stable``.
+
+    ``speeds`` [m/s] are the cars' speeds at common times, lead first (finite, ≥ 2
+    each). The gains of the last car against the lead, both gains for each neighbouring
+    pair (None where infinite), ``stable`` when every pair gain is at most
+    ``1 + STRING_TOLERANCE``; None, with ``unjudged`` saying why, when the lead's speed
+    does not vary.
+    """
     pairs = [
         {"from": names[i], "to": names[i + 1], **_gains(speeds[i], speeds[i + 1])}
         for i in range(len(speeds) - 1)
     ]
-    out.update(_gains(speeds[0], speeds[-1]))
-    out.update(first="lead", last=names[-1], samples=int(speeds[0].size), pairs=pairs)
+    out: dict[str, Any] = _gains(speeds[0], speeds[-1])
+    out.update(first=names[0], last=names[-1], samples=int(speeds[0].size), pairs=pairs)
     if np.ptp(speeds[0]) < _STILL:
         out["stable"] = None
         out["unjudged"] = "the lead's speed does not vary: no disturbance to amplify"
