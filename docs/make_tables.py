@@ -41,6 +41,7 @@ def plugin_importable() -> None:
     if str(PLUGIN_SRC) not in sys.path:
         sys.path.insert(0, str(PLUGIN_SRC))
 
+
 CONTROLLERS = [
     ("PIDB K1", dict(controller="pidb", gains="K1")),
     ("PIDB K2", dict(controller="pidb", gains="K2")),
