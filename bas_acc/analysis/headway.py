@@ -31,6 +31,7 @@ from bas_acc.errors import BasAccError, ConfigError
 __all__ = [
     "DEFAULT_TAU_D",
     "VERDICTS",
+    "verdict_of",
     "EXIT_CODES",
     "BadLog",
     "check_file",
@@ -46,6 +47,13 @@ DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration g
 VERDICTS = ("pass", "fail", "unjudged")
 EXIT_CODES = {"pass": 0, "fail": 1, "unjudged": 2}  # of `bas-acc check`; 2 also for a bad log
 _EPS = 1e-6  # [s] tolerance when comparing event and sample times
+
+
+def verdict_of(failed: bool, unjudged: tuple[str, ...]) -> str:
+    """``fail`` if ``failed``, else ``unjudged`` if ``unjudged`` gives a reason, else ``pass``."""
+    if failed:
+        return "fail"
+    return "unjudged" if unjudged else "pass"
 
 
 @dataclass(frozen=True)
@@ -111,9 +119,7 @@ class HeadwayCheck:
     @property
     def verdict(self) -> str:
         """``fail`` with a counted violation or a departure, else ``unjudged``/``pass``."""
-        if self.counted or self.departures:
-            return "fail"
-        return "unjudged" if self.unjudged else "pass"
+        return verdict_of(bool(self.counted or self.departures), self.unjudged)
 
     @property
     def passed(self) -> bool:

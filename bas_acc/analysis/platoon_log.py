@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from bas_acc.analysis.headway import verdict_of
 from bas_acc.analysis.string_stability import amplification_l2, amplification_peak
 
 __all__ = [
@@ -241,9 +242,8 @@ class PlatoonCheck:
 
     @property
     def verdict(self) -> str:
-        if any(c.verdict == "fail" for _, c in self.checks) or self.string_failure:
-            return "fail"
-        return "unjudged" if self.unjudged else "pass"
+        failed = any(c.verdict == "fail" for _, c in self.checks) or self.string_failure
+        return verdict_of(bool(failed), self.unjudged)
 
     @property
     def passed(self) -> bool:
