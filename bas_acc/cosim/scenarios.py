@@ -36,7 +36,7 @@ import math
 import tomllib
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -167,16 +167,21 @@ def sumocfg_inputs(
 
 @dataclass(frozen=True)
 class RouteInfo:
-    """Vehicles (id → depart [s], ``None`` if not a number), flow ids and vType ids of routes."""
+    """Routes' vehicles (id → depart [s], ``None`` if not a number), flows, vTypes.
+
+    ``vtype_of``: each vehicle's vType (``DEFAULT_VEHTYPE`` where it names none).
+    """
 
     vehicles: dict[str, float | None]
     flows: list[str]
     vtypes: set[str]
+    vtype_of: dict[str, str] = field(default_factory=dict)
 
 
 def read_routes(files: Sequence[Path]) -> RouteInfo:
     """Parse route/additional files for vehicles (``vehicle``, ``trip``), flows and vTypes."""
     vehicles: dict[str, float | None] = {}
+    vtype_of: dict[str, str] = {}
     flows: list[str] = []
     vtypes: set[str] = set()
     for path in files:
@@ -193,11 +198,12 @@ def read_routes(files: Sequence[Path]) -> RouteInfo:
                     vehicles[vid] = float(el.get("depart", "0"))
                 except ValueError:
                     vehicles[vid] = None
+                vtype_of[vid] = el.get("type", "DEFAULT_VEHTYPE")
             elif el.tag == "flow":
                 flows.append(vid)
             elif el.tag == "vType":
                 vtypes.add(vid)
-    return RouteInfo(vehicles, flows, vtypes)
+    return RouteInfo(vehicles, flows, vtypes, vtype_of)
 
 
 def sumocfg_begin(sumocfg: Path) -> float:

@@ -237,23 +237,8 @@ class _Routes(NamedTuple):
 @functools.lru_cache(maxsize=64)
 def _routes(sumocfg: str) -> _Routes:
     """The vehicles (``vehicle``, ``trip``) of a ``.sumocfg``'s route files and their vTypes."""
-    files = sumocfg_inputs(Path(sumocfg), kinds=("route-files", "additional-files"))
-    vtype_of: dict[str, str] = {}
-    vtypes: set[str] = set()
-    for path in files:
-        try:
-            root = ET.parse(path).getroot()
-        except (OSError, ET.ParseError) as exc:
-            raise ConfigError(f"cannot read route file {path}: {exc}") from None
-        for el in root.iter():
-            vid = el.get("id")
-            if vid is None:
-                continue
-            if el.tag in ("vehicle", "trip"):
-                vtype_of[vid] = el.get("type", "DEFAULT_VEHTYPE")
-            elif el.tag == "vType":
-                vtypes.add(vid)
-    return _Routes(vtype_of, frozenset(vtypes))
+    routes = read_routes(sumocfg_inputs(Path(sumocfg), kinds=("route-files", "additional-files")))
+    return _Routes(routes.vtype_of, frozenset(routes.vtypes))
 
 
 def _sumocfg_of(options: Mapping[str, Any]) -> Path:

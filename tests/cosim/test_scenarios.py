@@ -14,6 +14,7 @@ from bas_acc.cosim.scenarios import (
     InitialConditions,
     list_scenarios,
     load_scenario,
+    read_routes,
     scenario_for_config,
 )
 from bas_acc.errors import ConfigError
@@ -171,3 +172,18 @@ def test_generate_script_reproduces_the_committed_network(tmp_path, name, cmd):
     env = {"PYTHON": sys.executable, "PATH": "/usr/bin:/bin"}
     subprocess.run(cmd, cwd=folder, check=True, capture_output=True, env=env)
     assert _strip(net.read_text()) == _strip(committed)
+
+
+def test_read_routes_gives_each_vehicle_its_vtype(tmp_path):
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text(
+        '<routes><vType id="car"/><vehicle id="a" type="car" depart="1.5" route="r"/>'
+        '<trip id="b" depart="triggered" from="e" to="f"/>'
+        '<flow id="w" type="car" begin="0" end="9" number="3" route="r"/></routes>'
+    )
+    routes = read_routes([rou])
+    assert routes.vehicles == {"a": 1.5, "b": None}
+    assert routes.vtype_of == {"a": "car", "b": "DEFAULT_VEHTYPE"}  # SUMO's default vType
+    assert routes.flows == ["w"] and routes.vtypes == {"car"}
+    with pytest.raises(ConfigError, match=re.escape(f"cannot read route file {tmp_path}")):
+        read_routes([tmp_path / "missing.rou.xml"])
