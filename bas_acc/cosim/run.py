@@ -22,6 +22,7 @@ from bas_acc.errors import ConfigError, UnsafeInitialStateError
 
 if TYPE_CHECKING:
     from bas_acc.log.live import LiveView
+    from bas_acc.log.recorder import Recorder
 
 __all__ = [
     "RunOutcome",
@@ -98,6 +99,35 @@ def _check_initial_state(cfg: RunConfig, world: Any) -> None:
         )
 
 
+def _log_path(cfg: RunConfig, out: str | Path | None) -> Path | None:
+    """The log's path (``out``, ``cfg.out``, the default), its folder made; None: no log."""
+    if not cfg.record:
+        return None
+    path = Path(out or cfg.out or default_log_path(cfg))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _recorder(path: Path, meta: dict[str, Any], world: Any, **options: Any) -> Recorder:
+    """A :class:`~bas_acc.log.Recorder` of ``path`` with the world's attachments, not started.
+
+    The caller starts it once it holds it, so that :func:`_finish` closes what a failed
+    ``start()`` opened.
+    """
+    from bas_acc.log import Recorder
+
+    return Recorder(path, meta, attachments=world.attachments(), **options)
+
+
+def _finish(recorder: Recorder | None, world: Any) -> None:
+    """Finish the log (raises if it could not be written), then close the world anyway."""
+    try:
+        if recorder is not None:
+            recorder.finish()
+    finally:
+        world.close()  # SUMO/highway temporary folders go, whatever happened
+
+
 def run(
     cfg: RunConfig,
     *,
@@ -131,7 +161,6 @@ def run(
 
         disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed, dt=cfg.dt)
     world = build_world(cfg, disturbance)
-    path: Path | None = None
     recorder = None
     try:
         from bas_acc.log.columns import StepColumns
@@ -145,24 +174,20 @@ def run(
         stride = log_stride(cfg)
         if stride > 1:
             meta["log_decimation"] = {"rate_hz": cfg.log_rate, "every_steps": stride}
-        if cfg.record:
-            from bas_acc.log import Recorder
+        path = _log_path(cfg, out)
+        columns = StepColumns(meta, path=path)  # the summary, kept as the run goes
+        sink: Any = columns  # without a log; with one, the recorder keeps them
+        if path is not None:
             from bas_acc.log.recorder import Decimated
 
-            path = Path(out or cfg.out or default_log_path(cfg))
-            path.parent.mkdir(parents=True, exist_ok=True)
-        columns = StepColumns(meta, path=path)  # the summary, kept as the run goes
-        if cfg.record:
-            recorder = Recorder(
+            recorder = _recorder(
                 path,
                 meta,
-                attachments=world.attachments(),
+                world,
                 context=None if live is None else live.context,
                 columns=columns,  # the recorder's step code keeps them
             )
             recorder.start()
-        sink: Any = columns  # without a log; with one, the recorder keeps them
-        if recorder is not None:
             sink = recorder if stride == 1 else Decimated(recorder, stride)
             sink = sink if live is None else live.paced(sink)
         result = simulate(
@@ -178,11 +203,7 @@ def run(
             progress=progress,
         )
     finally:
-        try:
-            if recorder is not None:
-                recorder.finish()  # raises if the log could not be written
-        finally:
-            world.close()  # SUMO/highway temporary folders go, whatever happened
+        _finish(recorder, world)
     return RunOutcome(config=cfg, result=result, path=path, columns=columns)
 
 
@@ -222,28 +243,23 @@ def _run_platoon(
         names = vehicle_controllers(cfg, vehicles)
     controllers = platoon_controllers(cfg, n, names)
     driven = [bool(getattr(c, "simulator_model", "")) for c in controllers]
-    path: Path | None = None
     recorder = None
     try:
         if vehicles is None:
             world.reset(seed=cfg.seed)
             _check_initial_state(cfg, world)
             vehicles = tuple(f"f{i}" for i in range(1, n + 1))
-        if cfg.record:
-            from bas_acc.log import Recorder
+        path = _log_path(cfg, out)
+        if path is not None:
             from bas_acc.log.scene import VEHICLE_LENGTH
 
-            path = Path(out or cfg.out or default_log_path(cfg))
-            path.parent.mkdir(parents=True, exist_ok=True)
             meta = cfg.to_dict()
             meta.update(world.metadata())
             meta["vehicle_length"] = VEHICLE_LENGTH
             meta["vehicles"] = list(vehicles)  # the namespaces, in string order
             if names is not None:
                 meta["vehicle_controllers"] = dict(zip(vehicles, names, strict=True))
-            recorder = Recorder(
-                path, meta, attachments=world.attachments(), vehicles=list(vehicles)
-            )
+            recorder = _recorder(path, meta, world, vehicles=list(vehicles))
             recorder.start()
         result = simulate_platoon(
             world,
@@ -256,9 +272,5 @@ def _run_platoon(
             progress=progress,
         )
     finally:
-        try:
-            if recorder is not None:
-                recorder.finish()
-        finally:
-            world.close()
+        _finish(recorder, world)
     return RunOutcome(config=cfg, result=result, path=path)
