@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -109,6 +109,7 @@ class StepColumns:
         "_steps",
         "_last_event_ns",
         "_traffic",
+        "omit",
     )
 
     def __init__(
@@ -118,8 +119,10 @@ class StepColumns:
         scene_hz: float = 10.0,
         path: str | Path | None = None,
         max_steps: int | None = None,
+        omit: Sequence[str] = (),
     ) -> None:
         self.run_config = as_logged(run_config)
+        self.omit = frozenset(omit)  # per-step topics the log leaves out (Recorder's omit)
         self.path = path
         self.events: list[dict[str, Any]] = []
         self.overflowed = False
@@ -214,7 +217,7 @@ class StepColumns:
         n = self._steps
         for name, topic in TOPICS.items():
             if topic.per_step and name not in SUMMARY_COLUMNS:
-                counts[name] = n  # written every step
+                counts[name] = 0 if name in self.omit else n  # written every step
         t = columns["/ego/state"]["t"] if n else np.zeros(0)
         # the recorder's /scene rule (Recorder._tick: a step whose log time is in a later
         # scene period than the last drawn one) is one message per period with a step

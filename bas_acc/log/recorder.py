@@ -33,6 +33,7 @@ import linecache
 import logging
 import math
 import mimetypes
+import operator
 import os
 import platform
 import struct
@@ -161,6 +162,8 @@ def package_versions() -> dict[str, str]:
 
 #: What a recorder without columns hands each record to: a C call that keeps nothing.
 _discard = deque(maxlen=0).append
+#: What an omitted topic's message and log time go to: a two-argument C call, nothing kept.
+_nowhere = operator.is_
 
 
 def _closed(_data: bytes, _log_time: int | None = None, _sink: int | None = None) -> None:
@@ -251,7 +254,9 @@ class Recorder:
     ``columns``, a :class:`~bas_acc.log.columns.StepColumns`, gets every record
     and event as well, from inside the generated step code (one ``list.append``
     a step; turned into arrays at every chunk flush): the run's summary, without
-    a second layer between the loop and the recorder.
+    a second layer between the loop and the recorder. ``omit`` names per-step topics this
+    run leaves out because the configuration fixes their values (``/disturbance`` in a
+    run without disturbances: zeros): one message a step fewer to write and to store.
     """
 
     __slots__ = (
@@ -283,6 +288,7 @@ class Recorder:
         "_views",
         "columns",
         "_keep",
+        "omit",
     )
 
     def __init__(
@@ -296,8 +302,14 @@ class Recorder:
         context: foxglove.Context | None = None,
         vehicles: Sequence[str] = (),
         columns: Any = None,
+        omit: Sequence[str] = (),
     ) -> None:
         self.path = path
+        unknown = sorted(set(omit) - {t.name for t in _STEP_TOPICS})
+        if unknown:
+            names = ", ".join(t.name for t in _STEP_TOPICS)
+            raise ConfigError(f"omit names per-step topics ({names}), got {unknown}")
+        self.omit = frozenset(omit)
         self.columns = columns
         self._keep: Callable[[tuple[Any, ...]], None] = (
             _discard if columns is None else columns.keep
@@ -309,6 +321,7 @@ class Recorder:
         self.scene_hz = check_positive("scene_hz", scene_hz)
         if columns is not None:
             columns.scene_hz = self.scene_hz  # they count /scene by the recorder's rule
+            columns.omit = self.omit  # and the topics it writes
         writer_options(compression)  # a bad choice fails here, before any simulation
         self.compression = compression
         tau = run_config.get("tau_d", DEFAULT_TAU_D)
@@ -566,7 +579,7 @@ class Recorder:
         for name, topic in TOPICS.items():
             if self.vehicles and topic.per_step:
                 continue  # a platoon writes them per vehicle, under its namespace
-            logs[name] = _channel(name, topic, context)
+            logs[name] = _nowhere if name in self.omit else _channel(name, topic, context)
         if self.vehicles:
             self._logs = (_closed,) * len(_STEP_TOPICS)
             for vehicle in self.vehicles:
@@ -631,7 +644,8 @@ class _VehicleChannels:
         self._next_tick_ns = math.inf
         logs = []
         for topic in _STEP_TOPICS:
-            logs.append(_channel(f"/{name}{topic.name}", topic, context))
+            omitted = topic.name in owner.omit
+            logs.append(_nowhere if omitted else _channel(f"/{name}{topic.name}", topic, context))
         self._logs = tuple(logs)
 
     def record(self, step: tuple[Any, ...]) -> None:  # replaced by the generated code
