@@ -4,8 +4,10 @@ import json
 import math
 
 import pytest
+from google.protobuf.descriptor import FieldDescriptor
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
 
 from bas_acc.log import SCENE_TOPIC, TOPICS, Recorder
 
@@ -64,10 +66,8 @@ def test_every_json_message_matches_its_json_schema(path):
     with path.open("rb") as f:
         seen = set()
         for schema, channel, message in make_reader(f).iter_messages():
-            if channel.topic == SCENE_TOPIC:
-                assert channel.message_encoding == "protobuf"
-                assert schema.name == "foxglove.SceneUpdate" and schema.encoding == "protobuf"
-                continue
+            if channel.topic == SCENE_TOPIC or TOPICS[channel.topic].encoding != "json":
+                continue  # protobuf: the next test
             assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
             js = json.loads(schema.data)
             assert js["type"] == "object" and js["title"] == TOPICS[channel.topic].schema_name
@@ -89,7 +89,45 @@ def test_every_json_message_matches_its_json_schema(path):
                     kind = JSON_TYPES[items["type"]]
                     assert all(isinstance(x, kind) and not isinstance(x, bool) for x in value)
             seen.add(channel.topic)
-    assert seen == set(TOPICS)
+    assert seen == {name for name, topic in TOPICS.items() if topic.encoding == "json"}
+    assert seen == {"/events", "/traffic"}  # the per-step topics are protobuf
+
+
+PROTO_TYPES = {"number": FieldDescriptor.TYPE_DOUBLE, "boolean": FieldDescriptor.TYPE_BOOL,
+               "string": FieldDescriptor.TYPE_STRING}  # fmt: skip
+
+
+def test_every_protobuf_message_decodes_with_its_schema_and_has_every_field(path):
+    """The protobuf library, from the schema in the file, reads every per-step message whole."""
+    with path.open("rb") as f:
+        seen: dict[str, int] = {}
+        for schema, channel, message in make_reader(f).iter_messages():
+            if channel.topic == SCENE_TOPIC or TOPICS[channel.topic].encoding == "json":
+                continue
+            topic = TOPICS[channel.topic]
+            assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf"
+            assert schema.name == topic.schema_name
+            decoded = DecoderFactory().decoder_for("protobuf", schema)(message.data)
+            fields = decoded.DESCRIPTOR.fields
+            assert [d.name for d in fields] == [f.name for f in topic.fields]
+            assert [d.number for d in fields] == list(range(1, len(topic.fields) + 1))
+            assert [d.type for d in fields] == [PROTO_TYPES[f.type] for f in topic.fields]
+            # every field written (None is NaN, not left out), nothing beyond the schema
+            missing = [d.name for d in fields if not decoded.HasField(d.name)]
+            assert not missing, (channel.topic, message.log_time, missing)
+            assert decoded.ByteSize() == len(message.data), channel.topic
+            assert message.log_time == round(decoded.t * 1e9)
+            for f in topic.fields:
+                value = getattr(decoded, f.name)
+                if f.type == "number" and not math.isfinite(value):
+                    assert f.nullable, (channel.topic, f.name, value)  # None written as NaN
+            if channel.topic == "/acc/bas":  # z=None on odd steps: NaN on the wire
+                step = round(decoded.t / 0.01)
+                assert math.isnan(decoded.z) is bool(step % 2) and decoded.beta == 0.02
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+    # every step writes each per-step topic, /lead/state only while there is a lead id
+    per_step = {name for name, topic in TOPICS.items() if topic.encoding == "protobuf"}
+    assert seen == {name: 200 if name == "/lead/state" else N for name in per_step}
 
 
 def _reject(name):
