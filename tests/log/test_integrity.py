@@ -103,7 +103,9 @@ def test_the_chunk_at_5_s_names_its_offset_and_log_times(pid20, tmp_path):
     assert f"corrupt chunk at byte {chunk.offset} (log time {a / 1e9:.3f}..{b / 1e9:.3f} s)" in str(
         info.value
     )
-    assert a < 5.5e9 < b and b - a < 1.0e9  # the chunks close every simulated second
+    # the chunks close every simulated second: the one holding 5.5 s lies within [5 s, 6 s]
+    # (protobuf steps are small: none reaches CHUNK_SIZE first, so it spans the whole second)
+    assert 5.0e9 <= a < 5.5e9 < b <= 6.0e9
 
 
 def test_the_opening_magic_is_not_mcap(pid20, tmp_path):
