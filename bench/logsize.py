@@ -1,6 +1,6 @@
 """Log size: bytes per simulated second by compression level, chunk size and flush interval.
 
-    python bench/logsize.py [--world sumo] [--scenario paper] [--duration 100] [--formatting]
+    python bench/logsize.py [--world sumo] [--scenario paper] [--duration 100] [--floor]
 
 Writes the same run (same seed) once per setting through the real recorder and
 foxglove-sdk writer, with the recorder's writer options and flush interval patched
@@ -14,24 +14,20 @@ a log is about 1.6x smaller, but the official TypeScript ``McapIndexedReader`` (
 Foxglove opens a file with) refuses such a file ("a chunk index without message
 indexes and non-zero start and end times"), so the recorder keeps them.
 
-``--formatting`` measures number formatting offline instead: it writes one log with the
-recorder, then re-encodes its JSON messages with each rounding (significant digits, or
-fixed decimals for the fields min h is computed from: ``D``, ``h``, ``v``,
-``time_headway``), groups them into chunks of 1 s or 10 s with a 31-byte record header
-each, compresses each chunk with ``zstandard`` at levels 1-19, and adds the message
-indexes (16 bytes a message, uncompressed, outside the chunks): an estimate of the file
-each setting would give, and the share the indexes alone fix.
+``--floor`` prints the least the run's messages could take at full precision: each
+float column of the per-step topics compressed alone by zstd 19, plus the message
+indexes. The per-step topics are protobuf, eight bytes a number: rounding them, as
+measured on the JSON encoding before (12 significant digits 1.14-1.30x, 6 digits outside
+what min h reads 1.29-1.48x), has no binary equivalent short of another type.
 """
 
 from __future__ import annotations
 
 import argparse
-import collections
-import math
 import tempfile
 from pathlib import Path
 
-import orjson
+import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 import bas_acc.log.recorder as recorder
@@ -39,6 +35,7 @@ from bas_acc.analysis import summarize
 from bas_acc.config import resolve_run_config
 from bas_acc.cosim.run import run
 from bas_acc.log import read_log
+from bas_acc.log.topics import TRAFFIC_TOPIC
 
 # (label, compression, level, chunk size [bytes], flush interval [s][, message indexes])
 SETTINGS = [
@@ -70,65 +67,34 @@ def _patched(
     recorder.FLUSH_INTERVAL_NS = round(flush_s * 1e9)
 
 
-def _significant(x: object, digits: int) -> object:
-    if not isinstance(x, float) or not math.isfinite(x) or x == 0.0:
-        return x
-    return float(f"{x:.{digits}g}")
+def floor(path: Path) -> None:
+    """Print the least a log of this run could take with its messages and their indexes.
 
-
-def _decimals(x: object, places: int) -> object:
-    return round(x, places) if isinstance(x, float) and math.isfinite(x) else x
-
-
-#: (label, rounding of a field value given its name); t is rounded to 1 ns in all
-FORMATS = [
-    ("as written (17 significant)", None),
-    ("12 significant", lambda k, v: _significant(v, 12)),
-    ("10 significant", lambda k, v: _significant(v, 10)),
-    (
-        "D, h, v, th 1e-10; others 6 sig.",
-        lambda k, v: (
-            _decimals(v, 10) if k in ("D", "h", "v", "time_headway") else _significant(v, 6)
-        ),
-    ),  # fmt: skip
-    ("6 significant (min h off ~1e-4 m)", lambda k, v: _significant(v, 6)),
-]
-
-
-def formatting(path: Path) -> None:
-    """Print the estimated bytes per simulated second of each of :data:`FORMATS`."""
+    Every float column of the per-step topics compressed alone by zstd 19 (the best case
+    for smooth signals, better than any chunk of interleaved messages), plus MCAP's
+    message indexes (16 bytes a message, uncompressed, outside the chunks): no encoding,
+    compression or chunking of the same messages at full precision goes below it.
+    """
     import zstandard
-    from mcap.reader import make_reader
 
-    with open(path, "rb") as f:
-        messages = [(c.topic, m.log_time, m.data, c.message_encoding)
-                    for _, c, m in make_reader(f).iter_messages()]  # fmt: skip
-    seconds = max(m[1] for m in messages) / 1e9
-    index = 16 * len(messages)
+    log = read_log(path)
+    seconds = log.duration_s
+    zstd = zstandard.ZstdCompressor(level=19)
+    columns = 0
+    for name, arrays in log.topics.items():
+        if name in ("/events", TRAFFIC_TOPIC):
+            continue
+        for values in arrays.values():
+            if values.dtype == np.float64:
+                columns += len(zstd.compress(values.tobytes()))
+    messages = sum(log.counts.values())
+    index = 16 * messages
     actual = path.stat().st_size / seconds
-    print(f"{len(messages)} messages in {seconds:g} s; the file as written {actual:.0f} B/sim-s, "
-          f"of which message indexes {index / seconds:.0f}")  # fmt: skip
-    print(f"{'formatting':36s}{'chunk':>7s}{'zstd':>6s}{'chunks B/s':>12s}{'+ index':>10s}"
-          f"{'vs file':>9s}")  # fmt: skip
-    for label, rounding in FORMATS:
-        encoded = []
-        for topic, log_time, data, encoding in messages:
-            if rounding is not None and encoding == "json" and topic != "/events":
-                obj = orjson.loads(data)
-                data = orjson.dumps({k: _decimals(v, 9) if k == "t" else rounding(k, v)
-                                     for k, v in obj.items()})  # fmt: skip
-            header = log_time.to_bytes(8, "little") * 2 + b"\x01" + bytes(14)
-            encoded.append((log_time, header + data))
-        for chunk_s in (1, 10):
-            chunks: dict[int, list[bytes]] = collections.defaultdict(list)
-            for log_time, record in encoded:
-                chunks[log_time // (chunk_s * 10**9)].append(record)
-            for level in (1, 3, 9, 19):
-                zstd = zstandard.ZstdCompressor(level=level)
-                total = sum(len(zstd.compress(b"".join(c))) + 80 for c in chunks.values())
-                with_index = (total + index + 15 * 7 * len(chunks)) / seconds
-                print(f"{label:36s}{chunk_s:>5d} s{level:>6d}{total / seconds:>12.0f}"
-                      f"{with_index:>10.0f}{actual / with_index:>8.2f}x")  # fmt: skip
+    print(f"{messages} messages in {seconds:g} s; the file as written {actual:.0f} B/sim-s")
+    print(f"  message indexes {index / seconds:.0f} B/sim-s; float columns, each alone by "
+          f"zstd 19: {columns / seconds:.0f} B/sim-s")  # fmt: skip
+    print(f"  floor {(index + columns) / seconds:.0f} B/sim-s: the file is "
+          f"{actual * seconds / (index + columns):.2f}x it")  # fmt: skip
 
 
 def main() -> None:
@@ -137,13 +103,13 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper")
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--log-rate", type=float, default=None, help="also write decimated [Hz]")
-    ap.add_argument("--formatting", action="store_true", help="number formatting, offline")
+    ap.add_argument("--floor", action="store_true", help="the least the messages could take")
     a = ap.parse_args()
-    if a.formatting:
+    if a.floor:
         with tempfile.TemporaryDirectory() as tmp:
             cfg = resolve_run_config(world=a.world, scenario=a.scenario, duration=a.duration,
                                      seed=1)  # fmt: skip
-            formatting(run(cfg, out=Path(tmp) / "size.mcap").path)
+            floor(run(cfg, out=Path(tmp) / "size.mcap").path)
         return
     default_options, default_flush = recorder.writer_options, recorder.FLUSH_INTERVAL_NS
     rates = [None] if a.log_rate is None else [None, a.log_rate]

@@ -22,6 +22,8 @@ CPU and wall time of each are printed with the ratio of this tree's CPU time on
 its own log to theirs. Usage::
 
     python bench/read.py [--steps 100000] [--repeats 3] [--against REV ...]
+"""
+
 from __future__ import annotations
 
 import argparse

@@ -479,3 +479,78 @@ def test_odd_protobuf_gives_what_the_message_path_and_the_official_decoders_give
     else:
         assert kind == "LogError", kind
         assert "/lead/state" in log and "log time 0.010 s" in log, log
+
+
+def _with_schema(path: Path, topic: str, encoding: str, schema_name: str, schema: bytes) -> Path:
+    """A file with one message on ``topic`` under the given schema (our message's bytes)."""
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start()
+        sid = writer.register_schema(schema_name, encoding, schema)
+        cid = writer.register_channel(topic, "protobuf", sid)
+        writer.add_message(cid, log_time=0, data=_lead(0.0), publish_time=0)
+        writer.finish()
+    return path
+
+
+def _schema_without(field: str, kind: int | None = None) -> bytes:
+    """/lead/state's schema with ``field`` removed, or (``kind``) of another protobuf type."""
+    from google.protobuf import descriptor_pb2
+
+    from bas_acc.log.topics import TOPICS, proto_schema
+
+    files = descriptor_pb2.FileDescriptorSet.FromString(proto_schema(TOPICS["/lead/state"]))
+    message = files.file[0].message_type[0]
+    for i, f in enumerate(message.field):
+        if f.name == field:
+            if kind is None:
+                del message.field[i]
+            else:
+                f.type = kind
+            break
+    return files.SerializeToString()
+
+
+BAD_SCHEMAS = {
+    "not a descriptor set": (
+        "/lead/state", "protobuf", "bas_acc.LeadState", b"\xff\xff",
+        "its protobuf schema 'bas_acc.LeadState' is not a FileDescriptorSet",
+    ),
+    "another message name": (
+        "/lead/state", "protobuf", "bas_acc.Other", None,
+        "its protobuf schema 'bas_acc.Other' is not a FileDescriptorSet defining that message",
+    ),
+    "a field missing": (
+        "/lead/state", "protobuf", "bas_acc.LeadState", ("v", None),
+        "schema has no field 'v' (the contract says number)",
+    ),
+    "a string where a number is": (
+        "/lead/state", "protobuf", "bas_acc.LeadState", ("x", 9),
+        "schema declares 'x' as protobuf type 9, the contract says number",
+    ),
+    "a jsonschema schema": (
+        "/lead/state", "jsonschema", "bas_acc.LeadState", b"{}",
+        "/lead/state is protobuf with a 'jsonschema' schema",
+    ),
+    "events as protobuf": (
+        "/events", "protobuf", "bas_acc.LeadState", None,
+        "/events has message encoding 'protobuf', the bas_acc contract says json",
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCHEMAS))
+def test_a_bad_protobuf_schema_is_one_line(tmp_path, case):
+    from bas_acc.log.topics import TOPICS, proto_schema
+
+    topic, encoding, name, schema, expected = BAD_SCHEMAS[case]
+    if schema is None:
+        schema = proto_schema(TOPICS["/lead/state"])
+    elif isinstance(schema, tuple):
+        schema = _schema_without(*schema)
+    path = _with_schema(tmp_path / "bad.mcap", topic, encoding, name, schema)
+    with pytest.raises(LogError) as caught:
+        read_log(path)
+    message = str(caught.value)
+    assert expected in message and "\n" not in message, message
+    assert_same_outcome(path)
