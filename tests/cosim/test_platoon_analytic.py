@@ -17,7 +17,8 @@ from bas_acc.log import read_log
 from bas_acc.log.scene import VEHICLE_LENGTH
 
 SINE = "sinusoid(mean=15, amp=3, period=20)"
-STEP_TOPICS = ("/ego/state", "/lead/state", "/acc/gap", "/acc/bas", "/acc/control", "/disturbance")
+# the per-step topics a run without disturbances writes (it leaves /disturbance out)
+STEP_TOPICS = ("/ego/state", "/lead/state", "/acc/gap", "/acc/bas", "/acc/control")
 
 
 def _run(tmp_path, name, **given):
@@ -111,6 +112,8 @@ def test_a_platoon_of_one_is_the_single_follower_run(tmp_path):
     single = _run(tmp_path, "single", **given)
     a, b = raw_data(one.path), raw_data(single.path)
     assert not any(t.startswith("/f") for t in b)  # today's layout: no namespaces
+    # neither has a disturbance, so neither writes /disturbance
+    assert "/disturbance" not in b and "/f1/disturbance" not in a
     for topic in STEP_TOPICS:  # the same messages, byte for byte, under /f1
         assert a[f"/f1{topic}"] == b[topic], topic
     sa = summarize(read_log(one.path))["vehicles"]["f1"]
@@ -198,7 +201,7 @@ def _scene_decoder():
 def test_scene_shows_every_vehicle(paper5):
     decode, types = _scene_decoder()
     raw = _raw(paper5.path)
-    log_time, data = raw["/scene"][-1]
+    log_time, data = raw_data(paper5.path)["/scene"][-1]
     update = decode(types, ".foxglove.SceneUpdate", data)
     entities = {e["id"]: e for e in update["entities"]}
     names = [f"f{i}" for i in range(1, 6)]
