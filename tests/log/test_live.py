@@ -28,6 +28,8 @@ from pathlib import Path
 import orjson
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Schema
+from raw_mcap import decoder
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
@@ -169,6 +171,15 @@ def _advertised(watched: Watched) -> dict:
     return out
 
 
+def _decoded(watched: Watched, topic: str) -> list[tuple[int, dict]]:
+    """``topic``'s messages received, decoded from the advertised schema (raw_mcap's official
+    decoders: protobuf from the base64 ``FileDescriptorSet``, or JSON)."""
+    (ch,) = [c for c in watched.channels.values() if c["topic"] == topic]
+    name, encoding, schema_encoding, data = _advertised(watched)[topic]
+    decode = decoder(encoding, Schema(id=ch["id"], name=name, encoding=schema_encoding, data=data))
+    return [(ns, decode(payload)) for ns, payload in watched.topic(topic)]
+
+
 def _layout_topics() -> set[str]:
     """The logged topics the shipped Foxglove layout reads (its script's output left out)."""
     layout = json.loads(LAYOUT.read_text())
@@ -213,9 +224,9 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     assert _layout_topics() <= set(channels)  # the shipped layout finds its topics live
 
     # /acc/gap arrives with t increasing, its log time the step's time
-    gap = watched.topic("/acc/gap")
+    gap = _decoded(watched, "/acc/gap")
     assert len(gap) >= 10
-    ts = [orjson.loads(payload)["t"] for _, payload in gap]
+    ts = [message["t"] for _, message in gap]
     assert all(b > a for a, b in zip(ts, ts[1:], strict=False))
     assert [ns for ns, _ in gap] == [round(t * 1e9) for t in ts]
     # every message received is the log's message at that log time, byte for byte
