@@ -141,11 +141,14 @@ RUN = ["run", "--world", "analytic", "--scenario", "paper", "--json"]
 
 
 def test_log_rate_decimates_the_per_step_topics_only(tmp_path: Path) -> None:
-    # 10.05 s at dt = 0.01: steps 0..1005; every 10th (0, 10, ..., 1000) and the last (1005)
-    full = _json([*RUN, "--duration", "10.05", "-o", str(tmp_path / "full.mcap")])
-    ran = _json([*RUN, "--duration", "10.05", "--log-rate", "10", "-o", str(tmp_path / "d.mcap")])
+    # 10.05 s at dt = 0.01: steps 0..1005; every 10th (0, 10, ..., 1000) and the last (1005);
+    # with a disturbance, so that /disturbance is written (a run without one leaves it out)
+    given = [*RUN, "--duration", "10.05", "--disturbance", "actuator:uniform(amp=1*M*g, hold=0.1)"]
+    full = _json([*given, "--seed", "2", "-o", str(tmp_path / "full.mcap")])
+    ran = _json([*given, "--seed", "2", "--log-rate", "10", "-o", str(tmp_path / "d.mcap")])
     log, ref = read_log(tmp_path / "d.mcap"), read_log(tmp_path / "full.mcap")
-    assert ref.counts["/ego/state"] == 1006
+    assert ref.counts["/ego/state"] == ref.counts["/disturbance"] == 1006
+    assert np.any(log.topic("/disturbance")["actuator"] != 0)
     for topic in ("/ego/state", "/acc/bas", "/acc/control", "/disturbance", "/acc/gap"):
         assert log.counts[topic] == 102, topic
     t = log.topic("/ego/state")["t"]

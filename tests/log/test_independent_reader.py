@@ -32,6 +32,7 @@ MCAP_TS = Path(__file__).resolve().parent / "mcap_ts"
 COUNT_MJS = MCAP_TS / "count.mjs"
 NODE_TIMEOUT = 60  # [s] one count.mjs call takes well under a second
 CONTRACT_TOPICS = {*TOPICS, SCENE_TOPIC}
+UNDISTURBED = frozenset({"/disturbance"})  # what a run without disturbances leaves out
 CODECS = {"zstd": "zstd", "lz4": "lz4", "none": ""}  # Recorder name -> MCAP chunk compression
 
 
@@ -105,8 +106,13 @@ def same_counts(ts: dict[str, int], ours: dict[str, int]) -> None:
     assert {t: ts.get(t, 0) for t in ours} == ours
 
 
-def check_agree(script: Path, path: Path, compression: str) -> dict[str, Any]:
-    """Both TS readers, the mcap library and read_log agree on everything they each report."""
+def check_agree(
+    script: Path, path: Path, compression: str, omitted: frozenset[str] = frozenset()
+) -> dict[str, Any]:
+    """Both TS readers, the mcap library and read_log agree on everything they each report.
+
+    ``omitted``: contract topics the run leaves out (``/disturbance`` of a run without
+    disturbances): no channel, and a count of 0 in ``read_log``."""
     seen = ts_read(script, path)
     log = read_log(path)
     assert not log.truncated and log.warnings == []
@@ -115,7 +121,9 @@ def check_agree(script: Path, path: Path, compression: str) -> dict[str, Any]:
     assert seen["indexed"] == seen["stream"] == seen["statistics"] == py_counts
     assert seen["total_messages"] == sum(py_counts.values())
     same_counts(seen["indexed"], log.counts)
-    assert set(seen["indexed"]) == CONTRACT_TOPICS  # every channel, empty ones included
+    # every channel, empty ones included
+    assert set(seen["indexed"]) == CONTRACT_TOPICS - omitted
+    assert all(log.counts[t] == 0 for t in omitted)
     assert seen["indexed"]["/ego/state"] > 0 and seen["indexed"]["/scene"] > 0
 
     assert seen["metadata"] == seen["stream_records"]["metadata"] == py_metadata == ["run"]
@@ -125,7 +133,7 @@ def check_agree(script: Path, path: Path, compression: str) -> dict[str, Any]:
 
     assert seen["schemas"] == seen["stream_records"]["schemas"] == py_schemas
     assert seen["schemas"] == {
-        **{name: topic.schema_name for name, topic in TOPICS.items()},
+        **{name: topic.schema_name for name, topic in TOPICS.items() if name not in omitted},
         SCENE_TOPIC: "foxglove.SceneUpdate",
     }
     assert seen["compression"] == [CODECS[compression]]
@@ -176,13 +184,13 @@ def recorder_log(path: Path, compression: str) -> Path:
 
 
 def test_analytic_run(ts_reader, analytic_log):
-    seen = check_agree(ts_reader, analytic_log, "zstd")
+    seen = check_agree(ts_reader, analytic_log, "zstd", UNDISTURBED)
     assert seen["indexed"]["/ego/state"] == 2001  # 20 s at dt = 0.01, both ends
     assert seen["attachments"] == []
 
 
 def test_sumo_run_with_lead_changes_and_gaps(ts_reader, sumo_log):
-    seen = check_agree(ts_reader, sumo_log, "zstd")
+    seen = check_agree(ts_reader, sumo_log, "zstd", UNDISTURBED)
     counts = seen["indexed"]
     assert counts["/ego/state"] == 3001
     assert 0 < counts["/lead/state"] < counts["/ego/state"]  # steps without a lead
