@@ -24,7 +24,7 @@ import pytest
 from bas_acc.log import read_log
 
 ROOT = Path(__file__).resolve().parents[1]
-PER_STEP = ("/ego/state", "/acc/bas", "/acc/control", "/disturbance")
+PER_STEP = ("/ego/state", "/acc/bas", "/acc/control")  # and /disturbance in a disturbed run
 WITH_LEAD = ("/lead/state", "/acc/gap")
 
 
@@ -54,35 +54,43 @@ def _stop(proc: subprocess.Popen, signum: int) -> tuple[float, str, str]:
     return time.monotonic() - t0, out, err
 
 
-def _check_whole_log(path: Path, signame: str) -> None:
+def _check_whole_log(path: Path, signame: str, disturbed: bool = False) -> None:
+    """``disturbed``: the run had a disturbance, so it wrote /disturbance (else left it out)."""
     log = read_log(path)
     assert not log.truncated, log.warnings
     ends = [e for e in log.events if e["kind"] == "end"]
     assert len(ends) == 1 and ends[0]["detail"]["reason"] == "interrupted", ends
     assert ends[0]["detail"]["signal"] == signame
     steps = ends[0]["detail"]["steps"]
-    counts = {t: log.counts[t] for t in PER_STEP + WITH_LEAD}
+    topics = PER_STEP + WITH_LEAD + (("/disturbance",) if disturbed else ())
+    counts = {t: log.counts[t] for t in topics}
     assert set(counts.values()) == {steps + 1}, counts  # no topic lacks the last step
-    last = {t: float(log.topic(t)["t"][-1]) for t in PER_STEP + WITH_LEAD}
+    assert disturbed or log.counts["/disturbance"] == 0
+    last = {t: float(log.topic(t)["t"][-1]) for t in topics}
     assert len(set(last.values())) == 1 and ends[0]["t"] == pytest.approx(last["/ego/state"])
 
 
+# the SIGINT runs have a disturbance (their /disturbance must be whole too), the SIGTERM ones
+# none (they leave /disturbance out)
+DISTURBANCE = ("--disturbance", "sensor_D:gauss(sigma=0.1, clip=0.3)", "--seed", "1")
+
+
 @pytest.mark.parametrize(
-    ("world", "signum", "code"),
+    ("world", "signum", "code", "disturbed"),
     [
-        ("analytic", signal.SIGINT, 130),
-        ("analytic", signal.SIGTERM, 143),
-        ("sumo", signal.SIGINT, 130),
-        ("sumo", signal.SIGTERM, 143),
+        ("analytic", signal.SIGINT, 130, True),
+        ("analytic", signal.SIGTERM, 143, False),
+        ("sumo", signal.SIGINT, 130, True),
+        ("sumo", signal.SIGTERM, 143, False),
     ],
 )
 def test_a_signal_ends_the_run_after_a_whole_step_with_a_complete_log(
-    tmp_path, world, signum, code
+    tmp_path, world, signum, code, disturbed
 ):
     out = tmp_path / "run.mcap"
     tmpdir = tmp_path / "tmp"
     cmd = [sys.executable, "-m", "bas_acc.cli", "run", "--world", world, "--duration", "3000",
-           "--out", str(out), "--json"]  # fmt: skip
+           "--out", str(out), "--json", *(DISTURBANCE if disturbed else ())]  # fmt: skip
     proc = subprocess.Popen(
         cmd, env=_env(tmpdir), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
@@ -98,7 +106,7 @@ def test_a_signal_ends_the_run_after_a_whole_step_with_a_complete_log(
     summary = json.loads(stdout)  # the summary is still printed, marked interrupted
     assert summary["end_reason"] == "interrupted" and summary["truncated"] is False
     assert 0 < summary["duration_s"] < 3000
-    _check_whole_log(out, name)
+    _check_whole_log(out, name, disturbed)
     assert list(tmpdir.iterdir()) == []  # SUMO's temporary folder is gone
 
 
