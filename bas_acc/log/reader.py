@@ -42,13 +42,22 @@ from numpy.typing import NDArray
 from bas_acc.errors import LogError
 from bas_acc.log.columnar import decode_columns
 from bas_acc.log.scan import MCAP_MAGIC, CorruptLogError, MessageBatch, RecordScanner
-from bas_acc.log.topics import EVENT_KINDS, RUN_METADATA, SCENE_TOPIC, TOPICS, TRAFFIC_TOPIC
+from bas_acc.log.topics import (
+    EVENT_KINDS,
+    RUN_METADATA,
+    SCENE_TOPIC,
+    TOPICS,
+    TRAFFIC_TOPIC,
+    Topic,
+)
 from bas_acc.log.wire import ProtoTopic
 
 __all__ = ["Log", "read_log", "check_mcap_file", "MCAP_MAGIC", "CorruptLogError", "STEP_TOPICS"]
 
 # contract topics with one message per control step: their t grows strictly
 STEP_TOPICS = frozenset(name for name, topic in TOPICS.items() if topic.per_step)
+# the protobuf topics by schema name: a platoon writes them under /f1, /f2, ...
+_PROTO_SCHEMAS = {t.schema_name: t for t in TOPICS.values() if t.encoding == "protobuf"}
 _T_TOLERANCE_NS = 1000  # [ns] how far a message's t may be from its log time
 _FLUSH = 4096  # messages kept as Python rows before they become arrays
 
@@ -255,8 +264,10 @@ class _ProtoColumns(_Columns):
 
     __slots__ = ("proto",)
 
-    def __init__(self, file: str, topic: str, fields: list[_Field], proto: ProtoTopic) -> None:
-        super().__init__(file, topic, fields, True)
+    def __init__(
+        self, file: str, topic: str, fields: list[_Field], proto: ProtoTopic, contract: bool
+    ) -> None:
+        super().__init__(file, topic, fields, contract)
         self.proto = proto
         self._get = tuple  # rows are decode_one's tuples, in the fields' order
 
@@ -333,9 +344,14 @@ def _schema_fields(topic: str, schema: Schema | None) -> list[_Field] | None:
     return fields
 
 
-def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> list[_Field]:
-    """The fields of a contract topic's channel: the contract's, checked against its schema."""
-    topic = TOPICS[channel.topic]
+def _contract_fields(
+    path: Path, channel: Channel, schema: Schema | None, topic: Topic | None = None
+) -> list[_Field]:
+    """The fields of a contract topic's channel: the contract's, checked against its schema.
+
+    ``topic``: the contract topic it carries (default: the one of its name).
+    """
+    topic = TOPICS[channel.topic] if topic is None else topic
     allowed = ("protobuf", "json") if topic.per_step else ("json",)
     if channel.message_encoding not in allowed:
         raise LogError(
@@ -374,15 +390,25 @@ def _contract_fields(path: Path, channel: Channel, schema: Schema | None) -> lis
 
 
 def _proto_columns(
-    path: Path, channel: Channel, schema: Schema | None, fields: list[_Field]
+    path: Path,
+    channel: Channel,
+    schema: Schema | None,
+    fields: list[_Field],
+    topic: Topic | None = None,
+    contract: bool = True,
 ) -> _ProtoColumns:
-    """The sink of a contract topic's protobuf channel, its schema checked."""
+    """The sink of a protobuf channel carrying a contract topic, its schema checked.
+
+    ``topic``: that contract topic (default: the one of the channel's name);
+    ``contract``: whether its times are checked (a namespaced copy's are not, as JSON's).
+    """
     label = f"{path.name}: {channel.topic}"
     if schema is None or schema.encoding != "protobuf":
         got = "no schema" if schema is None else f"a {schema.encoding!r} schema"
         raise LogError(f"{label} is protobuf with {got}; the contract says a protobuf schema")
-    proto = ProtoTopic(label, TOPICS[channel.topic], schema.name, schema.data)
-    return _ProtoColumns(path.name, channel.topic, fields, proto)
+    topic = TOPICS[channel.topic] if topic is None else topic
+    proto = ProtoTopic(label, topic, schema.name, schema.data)
+    return _ProtoColumns(path.name, channel.topic, fields, proto, contract)
 
 
 def _fields_from_message(data: bytes) -> list[_Field]:
@@ -473,6 +499,15 @@ class _Reading:
                 self.sinks[record.id] = _proto_columns(self.path, record, schema, fields)
             else:
                 self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, True)
+        elif (
+            record.message_encoding == "protobuf"
+            and schema is not None
+            and (schema.name in _PROTO_SCHEMAS and schema.encoding == "protobuf")
+        ):  # a per-step topic under a platoon vehicle's namespace: /f1/ego/state, ...
+            topic = _PROTO_SCHEMAS[schema.name]
+            fields = _contract_fields(self.path, record, schema, topic)
+            sink = _proto_columns(self.path, record, schema, fields, topic, contract=False)
+            self.sinks[record.id] = sink
         elif record.message_encoding != "json":
             self.sinks[record.id] = _Count()
         else:
