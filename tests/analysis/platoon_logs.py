@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import raw_mcap
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
@@ -30,15 +31,10 @@ def platoon_log(path: Path, n: int = 3, duration: float = 4.0, **options: Any) -
 
 
 def raw_topics(path: Path) -> dict[str, list[tuple[int, dict[str, Any]]]]:
-    """Every JSON message by topic as ``(log_time_ns, message)``, with mcap's reader and json."""
-    out: dict[str, list[tuple[int, dict[str, Any]]]] = {}
-    with path.open("rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-            if channel.message_encoding == "json":
-                out.setdefault(channel.topic, []).append(
-                    (message.log_time, json.loads(message.data))
-                )
-    return out
+    """Every message but ``/scene`` by topic as ``(log_time_ns, message)``, decoded by mcap's
+    reader and the official decoders (``tests/raw_mcap.py``: protobuf per-step topics, JSON
+    ``/events``), not by bas_acc's reader."""
+    return raw_mcap.by_topic(path)
 
 
 def rewrite(

@@ -9,6 +9,8 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
+from bas_acc.cosim.run import resolve_run_config, run
+
 
 def test_csv_has_one_row_per_control_step(cli, pid_log, raw, tmp_path):
     out = tmp_path / "pid.csv"
@@ -29,9 +31,11 @@ def test_csv_has_one_row_per_control_step(cli, pid_log, raw, tmp_path):
         "/acc/bas.z",
         "/acc/control.a_cmd",
         "/acc/control.saturated",
-        "/disturbance.actuator",
     ):
         assert name in table.column_names
+    # an undisturbed run logs no /disturbance, and the table has no columns for it
+    assert raw(pid_log, "/disturbance") == []
+    assert not [name for name in table.column_names if name.startswith("/disturbance")]
     t = table["t"].to_numpy()
     gap = raw(pid_log, "/acc/gap")
     ns, msg = gap[777]
@@ -51,6 +55,34 @@ def test_csv_has_one_row_per_control_step(cli, pid_log, raw, tmp_path):
     assert traffic["t"].to_pylist() == [m["t"] for m in raw_traffic for _ in m["ids"]]
     assert traffic["id"].to_pylist() == [i for m in raw_traffic for i in m["ids"]]
     assert traffic["v"].to_pylist() == [v for m in raw_traffic for v in m["v"]]
+
+
+def test_a_disturbed_run_has_the_disturbance_columns_of_its_messages(cli, raw, tmp_path):
+    log = tmp_path / "disturbed.mcap"
+    run(
+        resolve_run_config(
+            world="analytic", controller="pid", duration=2.0, seed=2,
+            disturbances=(
+                "actuator:uniform(amp=1*M*g, hold=0.1)", "sensor_v:gauss(sigma=0.5, clip=1.5)",
+            ),
+        ),
+        out=log,
+    )  # fmt: skip
+    out = tmp_path / "disturbed.csv"
+    res = cli("export", log, "-o", out)
+    assert res.exit_code == 0, res.output
+    table = pacsv.read_csv(out)
+    disturbance = raw(log, "/disturbance")
+    assert table.num_rows == len(disturbance) == len(raw(log, "/acc/control"))
+    ns = np.rint(table["t"].to_numpy() * 1e9).astype(np.int64)
+    np.testing.assert_array_equal(ns, [log_time for log_time, _ in disturbance])
+    for field in ("actuator", "sensor_D", "sensor_v"):
+        expected = np.array([m[field] for _, m in disturbance])
+        column = table[f"/disturbance.{field}"].to_numpy()
+        np.testing.assert_allclose(column, expected, rtol=1e-15, atol=0)
+    assert np.ptp(table["/disturbance.actuator"].to_numpy()) > 0  # really disturbed
+    assert np.ptp(table["/disturbance.sensor_v"].to_numpy()) > 0
+    assert not table["/disturbance.sensor_D"].to_numpy().any()  # not disturbed: zeros
 
 
 def test_parquet_from_suffix_and_empty_cells_without_lead(cli, steps_log, tmp_path):

@@ -1,7 +1,8 @@
 """`bas-acc export` of a log of many vehicles: one long table with a ``vehicle`` column.
 
 Every cell is checked against the raw MCAP messages, decoded with mcap's own reader
-and json, not with bas_acc's reader.
+and the official decoders (protobuf per-step topics, JSON events), not with bas_acc's
+reader.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import pyarrow.parquet as pq
 import pytest
 from platoon_logs import platoon_log, raw_topics, rewrite
 
-PER_STEP = ("/ego/state", "/lead/state", "/acc/gap", "/acc/bas", "/acc/control", "/disturbance")
+# a platoon runs without disturbances (not supported yet), so its logs have no /disturbance
+PER_STEP = ("/ego/state", "/lead/state", "/acc/gap", "/acc/bas", "/acc/control")
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +44,8 @@ def test_every_cell_is_the_raw_message_of_its_vehicle(mixed, exported):
     vehicle = np.array(table["vehicle"].to_pylist())
     assert list(dict.fromkeys(vehicle)) == ["f1", "f2", "f3"]  # blocks in string order
     t = table["t"].to_numpy()
+    assert not [topic for topic in raw if topic.endswith("/disturbance")]
+    assert not [c for c in table.column_names if c.startswith("/disturbance")]
     for name in ("f1", "f2", "f3"):
         rows = np.flatnonzero(vehicle == name)
         ego = raw[f"/{name}/ego/state"]

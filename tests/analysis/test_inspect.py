@@ -29,6 +29,9 @@ def test_inspect_json_is_one_object_with_independent_numbers(cli, pid_log, raw):
     events = [m for _, m in raw(pid_log, "/events")]
     assert s["duration_s"] == pytest.approx(ego[-1][0] / 1e9)
     assert s["topics"] == {**{k: 0 for k in s["topics"]}, **raw_counts(pid_log)}
+    # an undisturbed run leaves /disturbance out: counted 0, as in the file
+    assert s["topics"]["/disturbance"] == 0 and "/disturbance" not in raw_counts(pid_log)
+    assert s["topics"]["/acc/control"] == len(ego) > 0
     assert s["min_h_m"] == pytest.approx(min(h for _, h in hs))
     assert s["violations"]["count"] == 1
     assert s["violations"]["first_t_s"] == pytest.approx(next(t for t, h in hs if h <= 0))

@@ -2,22 +2,21 @@
 
 Each test runs something short (a few simulated seconds, 2–5 followers) and recomputes
 what the table shows from the MCAP messages themselves (read with mcap's own reader and
-json, not bas_acc's), from SUMO's own positions, or from the OpenACC file's columns. The
-full tables take minutes (``python docs/make_tables.py platoon``, ``openacc``), so no test
-regenerates the README's blocks; one checks that the blocks are there and have the
-columns the script writes.
+the official decoders, ``tests/raw_mcap.py``, not bas_acc's), from SUMO's own positions,
+or from the OpenACC file's columns. The full tables take minutes (``python
+docs/make_tables.py platoon``, ``openacc``), so no test regenerates the README's blocks;
+one checks that the blocks are there and have the columns the script writes.
 """
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
+from raw_mcap import raw_messages
 
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.cosim.scenarios import load_scenario
@@ -34,18 +33,16 @@ TAU = 1.8
 
 
 def raw_topics(path: Path, fields: tuple[str, ...] = ("v", "D")) -> dict[str, dict]:
-    """Every topic's ``t`` and the given fields as arrays, straight from the MCAP's JSON."""
+    """Every topic's ``t`` and the given fields as arrays, straight from the MCAP's messages."""
     out: dict[str, dict[str, list]] = {}
-    with path.open("rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-            if channel.topic in ("/scene", "/events"):
-                continue
-            m = json.loads(message.data)
-            cols = out.setdefault(channel.topic, {"t": []})
-            cols["t"].append(message.log_time / 1e9)
-            for k in fields:
-                if k in m:
-                    cols.setdefault(k, []).append(m[k])
+    for topic, log_time, m in raw_messages(path):
+        if topic == "/events":
+            continue
+        cols = out.setdefault(topic, {"t": []})
+        cols["t"].append(log_time / 1e9)
+        for k in fields:
+            if k in m:
+                cols.setdefault(k, []).append(m[k])
     return {k: {c: np.asarray(v, dtype=float) for c, v in cols.items()} for k, cols in out.items()}
 
 
