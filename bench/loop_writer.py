@@ -33,7 +33,7 @@ from mcap.writer import CompressionType, Writer
 
 from bas_acc.log.recorder import CHUNK_SIZE, DEFAULT_TAU_D, FLUSH_INTERVAL_NS
 from bas_acc.log.scene import encode_scene
-from bas_acc.log.topics import SCENE_TOPIC, TOPICS, json_schema
+from bas_acc.log.topics import SCENE_TOPIC, TOPICS, proto_schema
 
 __all__ = ["write_floor", "write_mcap_python", "main"]
 
@@ -56,8 +56,9 @@ def write_mcap_python(path: str | os.PathLike[str], n_steps: int, dt: float = DT
         w.start(profile="", library="bench")
         ids = {}
         for name, topic in TOPICS.items():
-            sid = w.register_schema(topic.schema_name, "jsonschema", json_schema(topic))
-            ids[name] = w.register_channel(name, "json", sid)
+            if topic.per_step:
+                sid = w.register_schema(topic.schema_name, "protobuf", proto_schema(topic))
+                ids[name] = w.register_channel(name, "protobuf", sid)
         s = SceneUpdate.get_schema()
         scene_id = w.register_channel(
             SCENE_TOPIC, "protobuf", w.register_schema(s.name, s.encoding, s.data)
