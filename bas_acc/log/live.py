@@ -5,11 +5,16 @@
 that context (``Recorder(..., context=live.context)``): the server and the MCAP
 writer are two sinks of the same channels, so a client sees the file's topics,
 schemas, log times and payloads, and the file does not depend on whether
-anyone watches. :meth:`LiveView.paced` wraps the recorder for the step loop
-(which knows nothing of this): before a step is written it waits until the
-wall clock is ``t / speed`` past the first step, after it broadcasts the step's
-time (the server has the ``time`` capability, so Foxglove's clock is the
-simulation's).
+anyone watches. The channels are created before the server starts
+(:func:`~bas_acc.log.recorder.log_channels`), so a client learns of them all
+as it connects: foxglove-sdk refuses a subscription to a channel advertised
+while the client was connected if the subscription comes back before the
+server has noted the advertisement ("attempted to subscribe to unknown
+channel"), and such a subscription stays refused. :meth:`LiveView.paced`
+wraps the recorder for the step loop (which knows nothing of this): before a
+step is written it waits until the wall clock is ``t / speed`` past the first
+step, after it broadcasts the step's time (the server has the ``time``
+capability, so Foxglove's clock is the simulation's).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from foxglove.websocket import Capability, WebSocketServer
 
 from bas_acc.errors import ConfigError
 from bas_acc.interrupt import PENDING
+from bas_acc.log.recorder import log_channels
 
 __all__ = ["LiveView", "check_port", "check_speed", "DEFAULT_PORT", "DEFAULT_SPEED"]
 
@@ -88,10 +94,12 @@ class LiveView:
         self.name = name
         self.context = foxglove.Context()
         self._server: WebSocketServer | None = None
+        self._channels: list[foxglove.Channel] = []
         self._wall0: float | None = None  # perf_counter at the first step
 
     def start(self) -> LiveView:
-        """Start the server; ``port`` 0 becomes the free port it got."""
+        """Create the log's channels, then start the server (``port`` 0: the free port it got)."""
+        self._channels = log_channels(self.context)  # before any client: see the module's note
         try:
             self._server = foxglove.start_server(
                 name=self.name,

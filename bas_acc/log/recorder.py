@@ -71,6 +71,7 @@ __all__ = [
     "DEFAULT_TAU_D",
     "as_logged",
     "Decimated",
+    "log_channels",
 ]
 
 FLUSH_INTERVAL_NS = 1_000_000_000  # close the chunk at every whole second of simulated time
@@ -560,13 +561,7 @@ class Recorder:
         for name, topic in TOPICS.items():
             if self.vehicles and topic.per_step:
                 continue  # a platoon writes them per vehicle, under its namespace
-            schema = foxglove.Schema(
-                name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
-            )
-            channel = foxglove.Channel(
-                name, schema=schema, message_encoding="json", context=context
-            )
-            logs[name] = channel.base.log
+            logs[name] = _channel(name, topic, context).base.log
         if self.vehicles:
             self._logs = (_closed,) * len(_STEP_TOPICS)
             for vehicle in self.vehicles:
@@ -575,12 +570,7 @@ class Recorder:
             self._logs = tuple(logs[topic.name] for topic in _STEP_TOPICS)
         self._events = logs["/events"]
         self._traffic = logs[TRAFFIC_TOPIC]
-        self._scene = foxglove.Channel(
-            SCENE_TOPIC,
-            schema=SceneUpdate.get_schema(),
-            message_encoding="protobuf",
-            context=context,
-        ).base.log
+        self._scene = _scene_channel(context).base.log
 
     def _run_metadata(self) -> dict[str, str]:
         return {
@@ -594,6 +584,31 @@ class Recorder:
 
     def _name(self) -> str:
         return str(self.path) if isinstance(self.path, (str, os.PathLike)) else "<stream>"
+
+
+def _channel(name: str, topic: Topic, context: foxglove.Context) -> foxglove.Channel:
+    """``topic``'s channel, named ``name``, on ``context``."""
+    schema = foxglove.Schema(name=topic.schema_name, encoding="jsonschema", data=json_schema(topic))
+    return foxglove.Channel(name, schema=schema, message_encoding="json", context=context)
+
+
+def _scene_channel(context: foxglove.Context) -> foxglove.Channel:
+    """The ``/scene`` channel on ``context``."""
+    return foxglove.Channel(
+        SCENE_TOPIC, schema=SceneUpdate.get_schema(), message_encoding="protobuf", context=context
+    )
+
+
+def log_channels(context: foxglove.Context) -> list[foxglove.Channel]:
+    """A one-vehicle log's channels, created on ``context`` ahead of its recorder.
+
+    A recorder started later on ``context`` logs on these very channels
+    (foxglove-sdk returns the channel already there for the same topic, encoding
+    and schema), so its log is unchanged. What it is for: a live server started
+    after this advertises every channel to a client as the client connects.
+    """
+    return [*(_channel(name, topic, context) for name, topic in TOPICS.items()),
+            _scene_channel(context)]  # fmt: skip
 
 
 class _VehicleChannels:
@@ -612,13 +627,7 @@ class _VehicleChannels:
         self._next_tick_ns = math.inf
         logs = []
         for topic in _STEP_TOPICS:
-            schema = foxglove.Schema(
-                name=topic.schema_name, encoding="jsonschema", data=json_schema(topic)
-            )
-            channel = foxglove.Channel(
-                f"/{name}{topic.name}", schema=schema, message_encoding="json", context=context
-            )
-            logs.append(channel.base.log)
+            logs.append(_channel(f"/{name}{topic.name}", topic, context).base.log)
         self._logs = tuple(logs)
 
     def record(self, step: tuple[Any, ...]) -> None:  # replaced by the generated code
