@@ -79,45 +79,26 @@ class Watched:
         return self.messages.get(name, [])
 
 
-async def _frames(ws, resubscribe_after: float | None, resubscribe):
-    """The server's frames; with ``resubscribe_after``, ``resubscribe()`` after each quiet spell."""
+async def _frames(ws, timeout: float):
+    """The server's frames until it closes; still open after ``timeout`` [s]: TimeoutError."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
     while True:
-        if resubscribe_after is None:
-            yield await ws.recv()
-            continue
-        try:
-            yield await asyncio.wait_for(ws.recv(), resubscribe_after)
-        except TimeoutError:
-            await resubscribe()
+        yield await asyncio.wait_for(ws.recv(), max(deadline - loop.time(), 0.0))
 
 
-async def _watch(url: str, *, on_gap=None, resubscribe_after: float | None = None) -> Watched:
+async def _watch(url: str, *, on_gap=None, timeout: float = 120.0) -> Watched:
     """Subscribe to every channel as it is advertised; read until the server closes.
 
-    ``resubscribe_after`` [s]: with no message data for that long, subscribe again to
-    every channel not yet heard from (foxglove-sdk can refuse a subscription that races
-    the channel's advertisement: "attempted to subscribe to unknown channel"). Only for
-    tests that do not compare every message, since a resubscription can drop or repeat one.
+    A server still open after ``timeout`` [s] fails the test with what was heard,
+    instead of the test waiting as long as the run lasts.
     """
     async with connect(url, subprotocols=[SUBPROTOCOL], max_size=None) as ws:
         assert ws.subprotocol == SUBPROTOCOL
         watched = Watched(info=json.loads(await ws.recv()))
         by_subscription: dict[int, str] = {}
-
-        async def resubscribe() -> None:
-            heard = set(watched.messages)
-            subs = []
-            for ch in watched.channels.values():
-                if ch["topic"] in heard:
-                    continue
-                sub = len(by_subscription) + 1
-                by_subscription[sub] = ch["topic"]
-                subs.append({"id": sub, "channelId": ch["id"]})
-            if subs:
-                await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-
         try:
-            async for frame in _frames(ws, resubscribe_after, resubscribe):
+            async for frame in _frames(ws, timeout):
                 if isinstance(frame, str):
                     msg = json.loads(frame)
                     if msg["op"] != "advertise":
@@ -139,7 +120,27 @@ async def _watch(url: str, *, on_gap=None, resubscribe_after: float | None = Non
                     watched.times.append(struct.unpack_from("<Q", frame, 1)[0])
         except ConnectionClosed:
             pass
+        except TimeoutError:
+            heard = {topic: len(m) for topic, m in sorted(watched.messages.items())}
+            advertised = sorted(ch["topic"] for ch in watched.channels.values())
+            raise AssertionError(
+                f"the server was still open after {timeout:g} s: advertised {advertised}, "
+                f"messages heard {heard}, {len(watched.times)} times"
+            ) from None
     return watched
+
+
+def _unheard(watched: Watched, messages: list[tuple[str, int, int, bytes]]) -> set[str]:
+    """The log's topics with a message at every step the client heard /acc/gap at, never heard.
+
+    Such a topic was written while the client listened, so it was never subscribed to
+    (foxglove-sdk refuses a subscription that outruns its channel's advertisement).
+    """
+    steps = {ns for ns, _ in watched.topic("/acc/gap")}
+    logged_at: dict[str, set[int]] = {}
+    for topic, ns, _, _ in messages:
+        logged_at.setdefault(topic, set()).add(ns)
+    return {tp for tp, at in logged_at.items() if steps <= at} - set(watched.messages)
 
 
 def _mcap(path: Path) -> tuple[dict, list[tuple[str, int, int, bytes]], dict[str, str]]:
@@ -209,6 +210,7 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     channels, messages, run_meta = _mcap(watched_log)
     # the channels advertised are the log's: topics, schema names, encodings, schemas
     assert _advertised(watched) == channels
+    assert len(watched.channels) == len(channels)  # each advertised once
     assert {"/acc/gap", "/ego/state", "/scene", "/events"} <= set(channels)
     assert _layout_topics() <= set(channels)  # the shipped layout finds its topics live
 
@@ -218,6 +220,7 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     ts = [orjson.loads(payload)["t"] for _, payload in gap]
     assert all(b > a for a, b in zip(ts, ts[1:], strict=False))
     assert [ns for ns, _ in gap] == [round(t * 1e9) for t in ts]
+    assert _unheard(watched, messages) == set()  # every subscription was taken
     # every message received is the log's message at that log time, byte for byte
     logged: dict[tuple[str, int], bytes] = {(tp, ns): data for tp, ns, _, data in messages}
     for topic, received in watched.messages.items():
@@ -244,11 +247,6 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     assert config == plain_config and run_meta == plain_meta
 
 
-# left out of the default run (-m slow runs it): in two fresh-clone runs of .ci/run on
-# 2026-12-16 its client stopped reading (119 bytes unread on its socket) and the test waited
-# out the 600-s run; it passes alone and in the full run of a working checkout. Not yet
-# understood; see the session's closing note.
-@pytest.mark.slow
 def test_ctrl_c_stops_the_run_and_the_server_and_closes_the_log(tmp_path):
     log = tmp_path / "live.mcap"
     proc, url = _start("--duration", "600", "--speed", "1", "-o", str(log))
@@ -260,9 +258,8 @@ def test_ctrl_c_stops_the_run_and_the_server_and_closes_the_log(tmp_path):
             sent.append(time.monotonic())
 
     try:
-        watched = asyncio.run(  # ends: server closed
-            _watch(url, on_gap=interrupt_after_some, resubscribe_after=5.0)
-        )
+        # ends: server closed; 60 s bounds the 600-s run if the signal never goes
+        watched = asyncio.run(_watch(url, on_gap=interrupt_after_some, timeout=60.0))
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -278,6 +275,7 @@ def test_ctrl_c_stops_the_run_and_the_server_and_closes_the_log(tmp_path):
     # what the client got is in the log, which goes on to the step the signal ended
     gap_t = [orjson.loads(p)["t"] for _, p in watched.topic("/acc/gap")]
     assert gap_t and gap_t[-1] <= float(result.topic("/acc/gap")["t"][-1])
+    assert _unheard(watched, _mcap(log)[1]) == set()  # every subscription was taken
 
 
 def test_pacing_waits_for_each_steps_wall_time():
