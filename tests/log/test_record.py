@@ -146,3 +146,28 @@ def test_step_fields_reads_a_record_and_a_plain_tuple_alike():
     assert step_fields("lead_id")(tuple(s)) == "lead"
     with pytest.raises(ValueError, match=re.escape("StepRecord has no field 'gap'")):
         step_fields("h", "gap")
+
+
+def test_an_omitted_topic_has_no_channel_and_the_others_are_unchanged(tmp_path):
+    records = steps()
+    full, short = tmp_path / "full.mcap", tmp_path / "short.mcap"
+    for path, omit in ((full, ()), (short, ("/disturbance",))):
+        with Recorder(path, {"tau_d": 1.8}, omit=omit) as rec:
+            for s in records:
+                rec.record(s)
+    a, b = messages(full), messages(short)
+    assert "/disturbance" in a and "/disturbance" not in b
+    with open(short, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert "/disturbance" not in {c.topic for c in summary.channels.values()}
+    a.pop("/disturbance")
+    assert a == b  # every other message, byte for byte
+
+
+@pytest.mark.parametrize("omit", [("/events",), ("/ego/state", "/nope")])
+def test_omit_names_only_per_step_topics(tmp_path, omit):
+    from bas_acc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=re.escape("omit names per-step topics (/ego/state")):
+        Recorder(tmp_path / "x.mcap", {"tau_d": 1.8}, omit=omit)
+    assert not (tmp_path / "x.mcap").exists()
