@@ -78,6 +78,7 @@ __all__ = [
     "DEFAULT_TAU_D",
     "as_logged",
     "Decimated",
+    "log_channels",
 ]
 
 FLUSH_INTERVAL_NS = 1_000_000_000  # close the chunk at every whole second of simulated time
@@ -579,7 +580,7 @@ class Recorder:
         for name, topic in TOPICS.items():
             if self.vehicles and topic.per_step:
                 continue  # a platoon writes them per vehicle, under its namespace
-            logs[name] = _nowhere if name in self.omit else _channel(name, topic, context)
+            logs[name] = _nowhere if name in self.omit else _channel(name, topic, context).base.log
         if self.vehicles:
             self._logs = (_closed,) * len(_STEP_TOPICS)
             for vehicle in self.vehicles:
@@ -588,12 +589,7 @@ class Recorder:
             self._logs = tuple(logs[topic.name] for topic in _STEP_TOPICS)
         self._events = logs["/events"]
         self._traffic = logs[TRAFFIC_TOPIC]
-        self._scene = foxglove.Channel(
-            SCENE_TOPIC,
-            schema=SceneUpdate.get_schema(),
-            message_encoding="protobuf",
-            context=context,
-        ).base.log
+        self._scene = _scene_channel(context).base.log
 
     def _run_metadata(self) -> dict[str, str]:
         return {
@@ -616,16 +612,33 @@ def _schema_data(topic: Topic) -> bytes:
 _SCHEMAS = {topic.name: _schema_data(topic) for topic in TOPICS.values()}  # built once
 
 
-def _channel(name: str, topic: Topic, context: foxglove.Context) -> Callable[..., None]:
-    """The log function of a new channel ``name`` carrying ``topic``'s messages."""
+def _channel(name: str, topic: Topic, context: foxglove.Context) -> foxglove.Channel:
+    """``topic``'s channel, named ``name``, on ``context``."""
     schema_encoding = "protobuf" if topic.encoding == "protobuf" else "jsonschema"
     schema = foxglove.Schema(
         name=topic.schema_name, encoding=schema_encoding, data=_SCHEMAS[topic.name]
     )
-    channel = foxglove.Channel(
-        name, schema=schema, message_encoding=topic.encoding, context=context
+    return foxglove.Channel(name, schema=schema, message_encoding=topic.encoding, context=context)
+
+
+def _scene_channel(context: foxglove.Context) -> foxglove.Channel:
+    """The ``/scene`` channel on ``context``."""
+    return foxglove.Channel(
+        SCENE_TOPIC, schema=SceneUpdate.get_schema(), message_encoding="protobuf", context=context
     )
-    return channel.base.log  # type: ignore[no-any-return]
+
+
+def log_channels(context: foxglove.Context) -> list[foxglove.Channel]:
+    """A one-vehicle log's channels, created on ``context`` ahead of its recorder.
+
+    A recorder started later on ``context`` logs on these very channels
+    (foxglove-sdk returns the channel already there for the same topic, encoding
+    and schema), so its log is unchanged. What it is for: a live server started
+    after this advertises every channel to a client as the client connects (one
+    the recorder leaves out, ``omit``, is advertised and stays silent).
+    """
+    return [*(_channel(name, topic, context) for name, topic in TOPICS.items()),
+            _scene_channel(context)]  # fmt: skip
 
 
 class _VehicleChannels:
@@ -645,7 +658,8 @@ class _VehicleChannels:
         logs = []
         for topic in _STEP_TOPICS:
             omitted = topic.name in owner.omit
-            logs.append(_nowhere if omitted else _channel(f"/{name}{topic.name}", topic, context))
+            channel = None if omitted else _channel(f"/{name}{topic.name}", topic, context)
+            logs.append(_nowhere if channel is None else channel.base.log)
         self._logs = tuple(logs)
 
     def record(self, step: tuple[Any, ...]) -> None:  # replaced by the generated code
