@@ -4,8 +4,9 @@ Real `bas-acc run` processes serve foxglove-sdk's WebSocket server; the client
 is the `websockets` package speaking the Foxglove WebSocket protocol
 (serverInfo, advertise, subscribe; binary message data 0x01 and time 0x02).
 What is judged: the channels advertised are the log's (topics, schema names,
-encodings, schemas), every message received is the log's message at that log
-time byte for byte, `/acc/gap`'s t increases, the server's time is a step's
+encodings, schemas; plus a silent `/disturbance` the log leaves out), every
+message received is the log's message at that log time byte for byte, `/acc/gap`
+(decoded from the advertised protobuf schema) has t increasing, the server's time is a step's
 time and increases, the log of a watched run is message by message that of an
 unwatched one, Ctrl-C ends both, and bad options are one line before the run.
 """
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import orjson
 import pytest
+from google.protobuf import descriptor_pb2
 from mcap.reader import make_reader
 from mcap.records import Schema
 from raw_mcap import decoder
@@ -219,9 +221,17 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     )  # fmt: skip
 
     channels, messages, run_meta = _mcap(watched_log)
-    # the channels advertised are the log's: topics, schema names, encodings, schemas
-    assert _advertised(watched) == channels
-    assert len(watched.channels) == len(channels)  # each advertised once
+    # the channels advertised are the log's: topics, schema names, encodings, schemas; and
+    # /disturbance, which this run without disturbances leaves out of its log: the live view
+    # makes every channel before its server starts, so it is advertised and stays silent
+    advertised = _advertised(watched)
+    name, encoding, schema_encoding, data = advertised.pop("/disturbance")
+    assert (name, encoding, schema_encoding) == ("bas_acc.Disturbance", "protobuf", "protobuf")
+    (file,) = descriptor_pb2.FileDescriptorSet.FromString(data).file
+    assert [f.name for f in file.message_type[0].field] == ["t", "actuator", "sensor_D", "sensor_v"]
+    assert "/disturbance" not in channels and "/disturbance" not in watched.messages
+    assert advertised == channels
+    assert len(watched.channels) == len(channels) + 1  # each advertised once
     assert {"/acc/gap", "/ego/state", "/scene", "/events"} <= set(channels)
     assert _layout_topics() <= set(channels)  # the shipped layout finds its topics live
 
@@ -284,7 +294,7 @@ def test_ctrl_c_stops_the_run_and_the_server_and_closes_the_log(tmp_path):
     assert end["detail"]["reason"] == "interrupted" and end["detail"]["signal"] == "SIGINT"
     assert end["t"] < 600
     # what the client got is in the log, which goes on to the step the signal ended
-    gap_t = [orjson.loads(p)["t"] for _, p in watched.topic("/acc/gap")]
+    gap_t = [message["t"] for _, message in _decoded(watched, "/acc/gap")]
     assert gap_t and gap_t[-1] <= float(result.topic("/acc/gap")["t"][-1])
     assert _unheard(watched, _mcap(log)[1]) == set()  # every subscription was taken
 
