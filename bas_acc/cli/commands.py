@@ -74,11 +74,13 @@ def _live_view(live: bool, port: int | None, speed: float | None, cfg: Any) -> A
         return None
     if not cfg.record:
         raise ConfigError("--live streams the log as it is written: it cannot go with --no-record")
+    from bas_acc.cosim.run import fixed_topics
     from bas_acc.log.live import DEFAULT_PORT, DEFAULT_SPEED, LiveView
 
     view = LiveView(
         port=DEFAULT_PORT if port is None else port,
         speed=DEFAULT_SPEED if speed is None else speed,
+        omit=fixed_topics(cfg),  # the channels the log has, and only those
     ).start()
     typer.echo(
         f"live: {view.url} (in Foxglove: Open connection… → Foxglove WebSocket; "

@@ -119,9 +119,9 @@ def _recorder(path: Path, meta: dict[str, Any], world: Any, **options: Any) -> R
     return Recorder(path, meta, attachments=world.attachments(), **options)
 
 
-def _fixed_topics(disturbance: Any) -> tuple[str, ...]:
-    """The per-step topics whose values the configuration fixes: not written (all zeros)."""
-    return () if disturbance is not None else ("/disturbance",)
+def fixed_topics(cfg: RunConfig) -> tuple[str, ...]:
+    """The per-step topics whose values ``cfg`` fixes, left out of its log (zeros)."""
+    return () if cfg.disturbances else ("/disturbance",)
 
 
 def _finish(recorder: Recorder | None, world: Any) -> None:
@@ -180,7 +180,7 @@ def run(
         if stride > 1:
             meta["log_decimation"] = {"rate_hz": cfg.log_rate, "every_steps": stride}
         path = _log_path(cfg, out)
-        columns = StepColumns(meta, path=path, omit=_fixed_topics(disturbance))  # the summary
+        columns = StepColumns(meta, path=path, omit=fixed_topics(cfg))  # the summary
         sink: Any = columns  # without a log; with one, the recorder keeps them
         if path is not None:
             from bas_acc.log.recorder import Decimated
@@ -191,7 +191,7 @@ def run(
                 world,
                 context=None if live is None else live.context,
                 columns=columns,  # the recorder's step code keeps them
-                omit=_fixed_topics(disturbance),
+                omit=fixed_topics(cfg),
             )
             recorder.start()
             sink = recorder if stride == 1 else Decimated(recorder, stride)
@@ -265,9 +265,7 @@ def _run_platoon(
             meta["vehicles"] = list(vehicles)  # the namespaces, in string order
             if names is not None:
                 meta["vehicle_controllers"] = dict(zip(vehicles, names, strict=True))
-            recorder = _recorder(
-                path, meta, world, vehicles=list(vehicles), omit=_fixed_topics(None)
-            )
+            recorder = _recorder(path, meta, world, vehicles=list(vehicles), omit=fixed_topics(cfg))
             recorder.start()
         result = simulate_platoon(
             world,

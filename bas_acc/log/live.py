@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from types import TracebackType
 from typing import Any, Protocol
 
@@ -77,7 +77,8 @@ class LiveView:
     it fails before the run); :meth:`stop` (or leaving ``with``) closes every
     client's connection. ``speed`` 0 runs as fast as it goes (a slow client
     then misses messages: the server drops the oldest it cannot send; the log
-    has them all).
+    has them all). ``omit``: the per-step topics the run's log leaves out (see
+    :func:`bas_acc.cosim.run.fixed_topics`), which it then does not advertise.
     """
 
     def __init__(
@@ -87,8 +88,10 @@ class LiveView:
         port: int = DEFAULT_PORT,
         speed: float = DEFAULT_SPEED,
         name: str = "bas_acc",
+        omit: Sequence[str] = (),
     ) -> None:
         self.host = host
+        self.omit = tuple(omit)  # the per-step topics the run's log leaves out (Recorder's omit)
         self.port = check_port(port)
         self.speed = check_speed(speed)
         self.name = name
@@ -99,7 +102,8 @@ class LiveView:
 
     def start(self) -> LiveView:
         """Create the log's channels, then start the server (``port`` 0: the free port it got)."""
-        self._channels = log_channels(self.context)  # before any client: see the module's note
+        # before any client (see the module's note), and only the log's
+        self._channels = log_channels(self.context, self.omit)
         try:
             self._server = foxglove.start_server(
                 name=self.name,

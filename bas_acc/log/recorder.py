@@ -628,17 +628,16 @@ def _scene_channel(context: foxglove.Context) -> foxglove.Channel:
     )
 
 
-def log_channels(context: foxglove.Context) -> list[foxglove.Channel]:
+def log_channels(context: foxglove.Context, omit: Sequence[str] = ()) -> list[foxglove.Channel]:
     """A one-vehicle log's channels, created on ``context`` ahead of its recorder.
 
-    A recorder started later on ``context`` logs on these very channels
-    (foxglove-sdk returns the channel already there for the same topic, encoding
-    and schema), so its log is unchanged. What it is for: a live server started
-    after this advertises every channel to a client as the client connects (one
-    the recorder leaves out, ``omit``, is advertised and stays silent).
+    A recorder started later on ``context`` (with the same ``omit``) logs on these very
+    channels (foxglove-sdk returns the channel already there for the same topic,
+    encoding and schema), so its log is unchanged. What it is for: a live server
+    started after this advertises every channel to a client as the client connects.
     """
-    return [*(_channel(name, topic, context) for name, topic in TOPICS.items()),
-            _scene_channel(context)]  # fmt: skip
+    return [*(_channel(name, topic, context) for name, topic in TOPICS.items()
+              if name not in omit), _scene_channel(context)]  # fmt: skip
 
 
 class _VehicleChannels:

@@ -3,8 +3,8 @@
 Real `bas-acc run` processes serve foxglove-sdk's WebSocket server; the client
 is the `websockets` package speaking the Foxglove WebSocket protocol
 (serverInfo, advertise, subscribe; binary message data 0x01 and time 0x02).
-What is judged: the channels advertised are the log's (topics, schema names,
-encodings, schemas; plus a silent `/disturbance` the log leaves out), every
+What is judged: the channels advertised are the log's and only those (topics,
+schema names, encodings, schemas), every
 message received is the log's message at that log time byte for byte, `/acc/gap`
 (decoded from the advertised protobuf schema) has t increasing, the server's time is a step's
 time and increases, the log of a watched run is message by message that of an
@@ -221,17 +221,14 @@ def test_a_watched_run_streams_the_logs_channels_and_messages_and_leaves_the_log
     )  # fmt: skip
 
     channels, messages, run_meta = _mcap(watched_log)
-    # the channels advertised are the log's: topics, schema names, encodings, schemas; and
-    # /disturbance, which this run without disturbances leaves out of its log: the live view
-    # makes every channel before its server starts, so it is advertised and stays silent
+    # the channels advertised are the log's, and only those: topics, schema names,
+    # encodings, schemas (this run has no disturbances: no /disturbance in either)
     advertised = _advertised(watched)
-    name, encoding, schema_encoding, data = advertised.pop("/disturbance")
-    assert (name, encoding, schema_encoding) == ("bas_acc.Disturbance", "protobuf", "protobuf")
-    (file,) = descriptor_pb2.FileDescriptorSet.FromString(data).file
-    assert [f.name for f in file.message_type[0].field] == ["t", "actuator", "sensor_D", "sensor_v"]
-    assert "/disturbance" not in channels and "/disturbance" not in watched.messages
+    assert "/disturbance" not in channels and "/disturbance" not in advertised
     assert advertised == channels
-    assert len(watched.channels) == len(channels) + 1  # each advertised once
+    assert len(watched.channels) == len(channels)  # each advertised once
+    (file,) = descriptor_pb2.FileDescriptorSet.FromString(advertised["/acc/gap"][3]).file
+    assert [f.name for f in file.message_type[0].field] == ["t", "D", "time_headway", "h"]
     assert {"/acc/gap", "/ego/state", "/scene", "/events"} <= set(channels)
     assert _layout_topics() <= set(channels)  # the shipped layout finds its topics live
 
