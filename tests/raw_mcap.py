@@ -23,12 +23,8 @@ __all__ = ["decoder", "raw_messages", "by_topic", "raw_data"]
 
 
 def _as_contract(message: Any) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for field in message.DESCRIPTOR.fields:
-        if field.has_presence and not message.HasField(field.name):
-            out[field.name] = None
-            continue
-        value = getattr(message, field.name)
+    out = dict.fromkeys(message.DESCRIPTOR.fields_by_name)  # left out: None
+    for field, value in message.ListFields():
         if isinstance(value, float) and not math.isfinite(value):
             value = None
         out[field.name] = value
@@ -54,7 +50,7 @@ def raw_messages(
     decoders: dict[int, Callable[[bytes], dict[str, Any]]] = {}
     out = []
     with Path(path).open("rb") as f:
-        for schema, channel, message in make_reader(f).iter_messages():
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
             if (wanted is None and channel.topic == "/scene") or (
                 wanted is not None and channel.topic not in wanted
             ):

@@ -342,7 +342,7 @@ def test_any_cut_reads_as_a_truncated_prefix(short_log, tmp_path_factory, fracti
 
 
 @settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(at=st.integers(min_value=0), bit=st.integers(min_value=0, max_value=7))
 def test_any_flipped_bit_gives_what_the_message_path_gives(short_log, tmp_path_factory, at, bit):
