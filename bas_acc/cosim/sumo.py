@@ -920,22 +920,9 @@ class SumoWorld(BaseWorld):
 
     def _step_many(self) -> list[WorldEvent]:
         """:meth:`step` with several controlled vehicles: events carry ``vehicle``."""
-        prev = self._snap
-        if prev is None or SumoWorld._open is not self:
-            raise WorldError("SumoWorld is not running: call reset() first")
-        if prev.ended is not None:
-            raise WorldError(f"the world has ended ({prev.ended}); reset() to run again")
-        if self._lead_pending:
-            self._look_for_lead()
-        if self._scripting:
-            self._command_lead(prev.t + self.dt)
-        try:
-            self._sim_step()
-        except Exception as exc:  # noqa: BLE001 - SUMO reports its errors as exceptions
-            t = self._sim_time()
-            self._snap = prev._replace(t=t, ended="sumo_error")
-            return [WorldEvent(t, "error", {"message": _one_line(exc), "source": "sumo"})]
-        self._steps += 1
+        failed = self._advance()
+        if failed is not None:
+            return failed
         events: list[WorldEvent] = []
         ended: str | None = None
         collided: set[str] = set()
@@ -1160,8 +1147,12 @@ class SumoWorld(BaseWorld):
         if len(self._profile) == 1:
             self._scripting = False
 
-    def step(self) -> list[WorldEvent]:
-        """Advance SUMO by ``dt`` and return this step's events."""
+    def _advance(self) -> list[WorldEvent] | None:
+        """SUMO's step of :meth:`step` (one or several egos): checks, the lead, ``simulationStep``.
+
+        Returns the ``error`` event if SUMO failed (the world then ends, ``sumo_error``),
+        else None.
+        """
         prev = self._snap
         if prev is None or SumoWorld._open is not self:
             raise WorldError("SumoWorld is not running: call reset() first")
@@ -1175,11 +1166,17 @@ class SumoWorld(BaseWorld):
             self._sim_step()
         except Exception as exc:  # noqa: BLE001 - SUMO reports its errors as exceptions
             t = self._sim_time()
-            self._snap = WorldSnapshot(
-                t, prev.ego_x, prev.ego_v, prev.ego_a, prev.lead, prev.D, "sumo_error"
-            )
+            self._snap = prev._replace(t=t, ended="sumo_error")
             return [WorldEvent(t, "error", {"message": _one_line(exc), "source": "sumo"})]
         self._steps += 1
+        return None
+
+    def step(self) -> list[WorldEvent]:
+        """Advance SUMO by ``dt`` and return this step's events."""
+        prev = self._snap  # the step before: lead_changed compares against it
+        failed = self._advance()
+        if failed is not None:
+            return failed
         events: list[WorldEvent] = []
         ended: str | None = None
         if self._colliding():

@@ -34,8 +34,11 @@ _NUMBER_TYPES = frozenset(
         _F.TYPE_SFIXED32, _F.TYPE_SFIXED64,
     }
 )  # fmt: skip
-_KINDS = {"number": _NUMBER_TYPES, "boolean": frozenset({_F.TYPE_BOOL})}
-_KINDS["string"] = frozenset({_F.TYPE_STRING})
+_KINDS = {
+    "number": _NUMBER_TYPES,
+    "boolean": frozenset({_F.TYPE_BOOL}),
+    "string": frozenset({_F.TYPE_STRING}),
+}
 # the types bas_acc writes: only these can be read by the layout
 _LAYOUT_TYPES = {"number": _F.TYPE_DOUBLE, "boolean": _F.TYPE_BOOL, "string": _F.TYPE_STRING}
 
