@@ -176,8 +176,8 @@ def place(
     chosen by this rule:
 
     * ``bas_gain`` numeric, shape (m, len(bas_indices)): M is solved so that the BaS
-      columns of K equal ``bas_gain`` exactly (needs as many uncontrollable modes as
-      BaS indices, with :math:`W` invertible on those columns). This is how the paper's
+      columns of K equal ``bas_gain`` to rounding (needs as many uncontrollable modes
+      as BaS indices, with :math:`W` invertible on those columns). This is how the paper's
       example-1 gain is reproduced: ``bas_gain=-4.2902`` gives
       ``K = [-2.1143, 5.2857, -4.2902]``.
     * ``bas_gain="min_norm"``: keep :math:`K_0` (smallest Frobenius norm).

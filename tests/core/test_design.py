@@ -53,7 +53,7 @@ def test_bas_mode_is_uncontrollable():
 
 def test_place_with_explicit_bas_gain():
     K = place(A_BAR, B_BAR, [-1.5, -2, -3], bas_indices=[2], bas_gain=7.0)
-    assert K[0, 2] == 7.0
+    assert K[0, 2] == pytest.approx(7.0, rel=1e-12)  # solved, so exact only to rounding
     # effective x-gain K_x + k_z c places eig(A0 - B0 K_eff) at {-2, -3}: K_eff = [7, 5]
     np.testing.assert_allclose(K[0, :2] + 7.0 * c[0], [7.0, 5.0], rtol=1e-9)
     np.testing.assert_allclose(closed_loop_eigenvalues(A_BAR, B_BAR, K).real, [-3, -2, -1.5])
