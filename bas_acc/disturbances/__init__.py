@@ -24,15 +24,15 @@ One concept a module, all re-exported here:
 
 - :mod:`~bas_acc.disturbances.channels`: :class:`Channel` and the channels' stream codes;
 - :mod:`~bas_acc.disturbances.shapes`: the signal shapes, their sup-norms, their sum;
-- :mod:`~bas_acc.disturbances.lead`: lead behaviour, :func:`perturb_lead`;
+- :mod:`~bas_acc.disturbances.lead`: lead behaviour (applied by :func:`perturb_lead`);
 - :mod:`~bas_acc.disturbances.parse`: the text form, :func:`parse_disturbance`;
 - :mod:`~bas_acc.disturbances.injector`: :class:`DisturbanceSet`, :func:`make_disturbance`,
   :func:`realize`.
 """
 
 from bas_acc.disturbances.channels import Channel
-from bas_acc.disturbances.injector import DisturbanceSet, make_disturbance, realize
-from bas_acc.disturbances.lead import LeadBrake, LeadEvent, LeadStopGo, PerturbedLead, perturb_lead
+from bas_acc.disturbances.injector import DisturbanceSet, make_disturbance, perturb_lead, realize
+from bas_acc.disturbances.lead import LeadBrake, LeadEvent, LeadStopGo, PerturbedLead
 from bas_acc.disturbances.parse import CONSTANTS, DEFAULT_DT, parse_disturbance
 from bas_acc.disturbances.shapes import (
     Bias,

@@ -15,12 +15,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bas_acc.disturbances.channels import CHANNEL_CODE, Channel
-from bas_acc.disturbances.lead import LeadEvent
+from bas_acc.disturbances.lead import LeadEvent, PerturbedLead
 from bas_acc.disturbances.parse import parse_disturbance
 from bas_acc.disturbances.shapes import EPS_T, Shape
 from bas_acc.errors import ConfigError
+from bas_acc.lead.scripted import LeadProfile
 
-__all__ = ["DisturbanceSet", "make_disturbance", "realize"]
+__all__ = ["DisturbanceSet", "make_disturbance", "realize", "perturb_lead"]
 
 _SLOTS = ("actuator", "sensor_D", "sensor_v")  # the loop's sample() tuple
 _SLOT_OF = {Channel.ACTUATOR: 0, Channel.ACTUATOR_FORCE: 0, Channel.SENSOR_D: 1,
@@ -209,3 +210,23 @@ def realize(
         for terms in force:
             out["actuator_force"] += _offset_realize(terms, tt, ss)
     return out
+
+
+def perturb_lead(
+    profile: LeadProfile, specs: Sequence[str | LeadEvent], seed: int | None = None
+) -> LeadProfile:
+    """Apply lead events (``"lead:brake(...)"`` texts or parsed events) in order.
+
+    ``seed`` is reserved for random lead events; brake and stopgo are deterministic.
+    """
+    for s in specs:
+        if isinstance(s, LeadEvent):
+            events: tuple[object, ...] = (s,)
+        else:
+            parsed = parse_disturbance(s if ":" in s else f"lead:{s}")
+            if parsed.channel is not Channel.LEAD:
+                raise ConfigError(f"perturb_lead takes lead specs only, got {s!r}")
+            events = parsed.terms
+        for ev in events:
+            profile = PerturbedLead(profile, ev)  # type: ignore[arg-type]
+    return profile

@@ -1,24 +1,22 @@
 """Lead behaviour, the ``lead`` channel: events on top of a scripted lead profile.
 
 Unlike the shapes they add nothing to the loop's signals but change what the lead does:
-:func:`perturb_lead` wraps a :class:`~bas_acc.lead.scripted.LeadProfile`, which the
-analytic world then drives. They are parsed like the shapes and share their
+:func:`~bas_acc.disturbances.injector.perturb_lead` wraps a
+:class:`~bas_acc.lead.scripted.LeadProfile`, which the analytic world then drives.
+They are parsed like the shapes and share their
 :class:`~bas_acc.disturbances.shapes.Params` base (range checks, canonical text).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
-from bas_acc.disturbances.channels import Channel
 from bas_acc.disturbances.shapes import Params
-from bas_acc.errors import ConfigError
 from bas_acc.lead.scripted import LeadProfile
 
-__all__ = ["LeadEvent", "LeadBrake", "LeadStopGo", "PerturbedLead", "perturb_lead"]
+__all__ = ["LeadEvent", "LeadBrake", "LeadStopGo", "PerturbedLead"]
 
 
 class LeadEvent(Params):
@@ -104,25 +102,3 @@ class PerturbedLead(LeadProfile):
     def speed_accel(self, t: float) -> tuple[float, float]:
         """Lead speed [m/s] and acceleration [m/s²] at ``t`` [s]."""
         return self.event.modify(self.base, t)
-
-
-def perturb_lead(
-    profile: LeadProfile, specs: Sequence[str | LeadEvent], seed: int | None = None
-) -> LeadProfile:
-    """Apply lead events (``"lead:brake(...)"`` texts or parsed events) in order.
-
-    ``seed`` is reserved for random lead events; brake and stopgo are deterministic.
-    """
-    from bas_acc.disturbances.parse import parse_disturbance  # parse.py imports this module
-
-    for s in specs:
-        if isinstance(s, LeadEvent):
-            events: tuple[object, ...] = (s,)
-        else:
-            parsed = parse_disturbance(s if ":" in s else f"lead:{s}")
-            if parsed.channel is not Channel.LEAD:
-                raise ConfigError(f"perturb_lead takes lead specs only, got {s!r}")
-            events = parsed.terms
-        for ev in events:
-            profile = PerturbedLead(profile, ev)  # type: ignore[arg-type]
-    return profile

@@ -5,7 +5,7 @@
 products/quotients of numbers and the constants ``M`` = 1650 [kg] and ``g`` = 9.81
 [m/s²] (:data:`CONSTANTS`), read by a small grammar, never ``eval``; each error names
 the parameter, the value and the spec. The one place that knows the syntax, so the
-command line, config files and :func:`~bas_acc.disturbances.lead.perturb_lead` agree.
+command line, config files and :func:`~bas_acc.disturbances.injector.perturb_lead` agree.
 """
 
 from __future__ import annotations
