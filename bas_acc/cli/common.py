@@ -160,7 +160,8 @@ def run_inputs(cfg: Any, config: Path | None) -> list[Path]:
 
             files += list(load_scenario(cfg.scenario).files)
         if cfg.lead:
-            from bas_acc.lead.scripted import Recorded, parse_lead_profile
+            from bas_acc.lead.parse import parse_lead_profile
+            from bas_acc.lead.scripted import Recorded
 
             lead = parse_lead_profile(cfg.lead)
             if isinstance(lead, Recorded):  # a cycle CSV, a replayed log or OpenACC file

@@ -74,7 +74,8 @@ def _initial(value: object) -> tuple[float, float, float]:
 @functools.lru_cache(maxsize=256)
 def _lead_profile(spec: str, default_v: float, dt: float) -> Any:
     """The parsed lead profile (cached: a batch checks the same spec for many runs)."""
-    from bas_acc.lead.scripted import Sinusoid, parse_lead_profile
+    from bas_acc.lead.parse import parse_lead_profile
+    from bas_acc.lead.scripted import Sinusoid
 
     profile = parse_lead_profile(spec, default_v=default_v)
     if isinstance(profile, Sinusoid) and profile.period < 2 * dt:
@@ -223,7 +224,7 @@ class AnalyticWorld(BaseWorld):
     @classmethod
     def from_config(cls, cfg: RunConfig, disturbance: Any = None) -> AnalyticWorld:
         """The run's initial state and lead profile, with its ``lead:`` disturbances on top."""
-        from bas_acc.lead.scripted import parse_lead_profile
+        from bas_acc.lead.parse import parse_lead_profile
 
         v_l0 = cfg.initial[0]
         lead = parse_lead_profile(cfg.lead, default_v=v_l0) if cfg.lead else None

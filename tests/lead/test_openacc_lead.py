@@ -13,8 +13,8 @@ from scipy.integrate import quad
 
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
+from bas_acc.lead.parse import parse_lead_profile
 from bas_acc.lead.replay import MAX_INTERP_GAP, OpenACCLead
-from bas_acc.lead.scripted import parse_lead_profile
 from bas_acc.log import read_log
 
 

@@ -21,8 +21,8 @@ from mcap.writer import Writer
 from bas_acc.analysis import summarize
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.errors import ConfigError
+from bas_acc.lead.parse import parse_lead_profile
 from bas_acc.lead.replay import McapReplay, replay_mcap
-from bas_acc.lead.scripted import parse_lead_profile
 from bas_acc.log import Recorder, read_log
 
 TAU = 1.8

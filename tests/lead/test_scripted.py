@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from bas_acc.errors import ConfigError
+from bas_acc.lead.parse import parse_lead_profile
 from bas_acc.lead.scripted import (
     Brake,
     Constant,
@@ -15,7 +16,6 @@ from bas_acc.lead.scripted import (
     Piecewise,
     Sinusoid,
     Steps,
-    parse_lead_profile,
 )
 
 
