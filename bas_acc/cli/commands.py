@@ -14,9 +14,14 @@ from typing import Annotated, Any
 import typer
 
 from bas_acc import interrupt
-from bas_acc.cli import common as cli_common
 from bas_acc.cli.batch import batch_app
-from bas_acc.cli.common import one_line_errors, print_json, run_app
+from bas_acc.cli.common import (
+    one_line_errors,
+    print_json,
+    raise_if_stopped,
+    run_app,
+    run_output,
+)
 from bas_acc.cli.logs import check_cmd, export_cmd, inspect_cmd, layout_cmd, plot_cmd
 from bas_acc.cli.openacc import openacc_cmd
 from bas_acc.cli.options import with_controller_options
@@ -202,7 +207,7 @@ def run(
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     progress = LazyProgress(f"{cfg.scenario} · {cfg.controller}", unit="s simulated")
-    path = cli_common.run_output(cfg, config)  # checked before anything starts
+    path = run_output(cfg, config)  # checked before anything starts
     if live and cfg.controlled_count is not None:  # refused before the server starts
         raise ConfigError(
             f"--live does not stream several controlled vehicles yet, got {cfg.controlled_count}"
@@ -232,7 +237,7 @@ def run(
             summary,
             f"{cfg.world} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
         )
-    cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
+    raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
 
 
 @app.command()
