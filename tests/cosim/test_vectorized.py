@@ -109,8 +109,10 @@ def test_python_kernel_equals_compiled_kernel():
     a = simulate_batch(cfg, SEEDS, record=True, use_numba=False)
     b = simulate_batch(cfg, SEEDS, record=True)
     np.testing.assert_array_equal(a.steps, b.steps)
-    np.testing.assert_array_equal(a.z, b.z)
-    np.testing.assert_array_equal(a.min_h, b.min_h)
+    # one function, interpreted or compiled by LLVM for this CPU: its libm may differ in the
+    # last bit from the one Python calls, so the trajectories agree to rounding
+    np.testing.assert_allclose(a.z, b.z, rtol=1e-12, atol=0, equal_nan=True)
+    np.testing.assert_allclose(a.min_h, b.min_h, rtol=1e-12, atol=0)
 
 
 def test_undisturbed_batch_is_the_undisturbed_run_for_every_seed():
