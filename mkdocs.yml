@@ -49,6 +49,8 @@ plugins:
         python:
           paths: [., bas_acc]  # bas_acc: its namespace package cosim (see the hook)
           options:
+            extensions:
+              - docs/hooks/sphinx_roles.py:SphinxRoles
             docstring_style: numpy
             show_source: false
             show_root_heading: false

@@ -70,12 +70,12 @@ def run_fields() -> dict[str, Domain]:
 
     seed_max = config.MAX_SEED
     return {
-        "world": Domain("a registered world (see Worlds) or `package.module:Class`"),
+        "world": Domain("a registered world ([Worlds](worlds.md)) or `package.module:Class`"),
         "world_options": Domain(
             "the options the world declares (below), given as flat top-level keys"
         ),
         "controller": Domain(
-            "a registered controller (see Controllers) or `package.module:Class`; "
+            "a registered controller ([Controllers](controllers.md)) or `package.module:Class`; "
             "a comma-separated list gives one per controlled vehicle"
         ),
         "controller_options": Domain(
@@ -86,7 +86,8 @@ def run_fields() -> dict[str, Domain]:
         ),
         "tau_d": Domain(f"finite, in (0, {config.MAX_TAU_D:g}]", "s", 0.0, True, config.MAX_TAU_D),
         "disturbances": Domain(
-            "a list of disturbance specs (see Add a lead profile or a disturbance); lead "
+            "a list of disturbance specs ([Add a lead profile or a disturbance]"
+            "(../how-to/lead-and-disturbances.md)); lead "
             "ones only in a world with a scripted lead, none when the world's own model "
             "drives the follower"
         ),
