@@ -21,7 +21,6 @@ hooks:
 exclude_docs: |
   *.py
   /hooks/
-  /README.proposed.md
 
 validation:
   nav:

@@ -1,10 +1,11 @@
-"""Regenerate the README's figures from real runs: `python docs/make_tables.py TABLE`.
+"""Regenerate the docs' figures from real runs: `python docs/make_tables.py TABLE`.
 
 TABLE is analytic, sumo, standards, platoon or openacc. Prints Markdown tables; every
 number comes from a log read back with the reader (the SUMO ACC/CACC platoon rows: from
-libsumo directly, see docs/sumo_platoon.py). ``--readme README.md`` writes the platoon and
-openacc tables into the README between their markers (``<!-- table:NAME -->`` …
-``<!-- /table:NAME -->``) instead of printing them.
+libsumo directly, see docs/sumo_platoon.py). ``--page PAGE.md`` writes the platoon or
+openacc table into that page between its markers (``<!-- table:NAME -->`` …
+``<!-- /table:NAME -->``) instead of printing it: the platoon table lives in
+``docs/explanation/string-stability.md``, the openacc one in ``docs/how-to/replay.md``.
 """
 
 from __future__ import annotations
@@ -565,43 +566,43 @@ TABLES = {
     "platoon": platoon_table,
     "openacc": openacc_table,
 }
-README_BLOCKS = ("platoon", "openacc")
+PAGE_BLOCKS = ("platoon", "openacc")
 
 
 def replace_block(text: str, name: str, table: str) -> str:
     """``text`` with the block between ``<!-- table:NAME -->`` and ``<!-- /table:NAME -->`` new."""
     begin, end = f"<!-- table:{name} -->", f"<!-- /table:{name} -->"
     if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
-        raise ValueError(f"the README must hold {begin} … {end} once, in that order")
+        raise ValueError(f"the page must hold {begin} … {end} once, in that order")
     head, rest = text.split(begin)
     return head + begin + "\n" + table + "\n" + end + rest.split(end, 1)[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``make_tables.py TABLE [--world W] [--file F.csv] [--duration S] [--readme R]``."""
+    """``make_tables.py TABLE [--world W] [--file F.csv] [--duration S] [--page P]``."""
     p = argparse.ArgumentParser(prog="make_tables.py", description=__doc__.split("\n")[0])
     p.add_argument("table", nargs="?", default="analytic", choices=list(TABLES))
     p.add_argument("--world", default="analytic", help="platoon/openacc: the world of our runs")
     p.add_argument("--file", type=Path, help="openacc: a JRC OpenACC CSV (default: synthetic)")
     p.add_argument("--duration", type=float, help="platoon/openacc: shorter runs [s]")
-    p.add_argument("--readme", type=Path, help="write the table into this README's block")
+    p.add_argument("--page", type=Path, help="write the table into this page's block")
     a = p.parse_args(argv)
     if a.duration is not None and not (math.isfinite(a.duration) and a.duration > 0):
         p.exit(2, f"error: --duration must be a finite number of seconds > 0, got {a.duration}\n")
     if a.file is not None and not a.file.is_file():
         p.exit(2, f"error: --file must be an OpenACC CSV file, got {a.file} (no such file)\n")
-    if a.readme is not None and (a.table not in README_BLOCKS or not a.readme.is_file()):
+    if a.page is not None and (a.table not in PAGE_BLOCKS or not a.page.is_file()):
         p.exit(
             2,
-            f"error: --readme takes an existing README and a table of "
-            f"{', '.join(README_BLOCKS)}, got {a.readme} for {a.table}\n",
+            f"error: --page takes an existing page and a table of "
+            f"{', '.join(PAGE_BLOCKS)}, got {a.page} for {a.table}\n",
         )
     from bas_acc.cosim.world import WORLDS
 
     if a.world not in WORLDS.names():
         p.exit(2, f"error: --world must be one of {', '.join(WORLDS.names())}, got {a.world!r}\n")
     kwargs: dict[str, Any] = {}
-    if a.table in README_BLOCKS:
+    if a.table in PAGE_BLOCKS:
         kwargs = {"world": a.world, "duration": a.duration}
         if a.table == "openacc":
             kwargs["file"] = a.file
@@ -612,10 +613,10 @@ def main(argv: list[str] | None = None) -> int:
             table = TABLES[a.table](Path(d), **kwargs)
         except BasAccError as e:
             p.exit(2, f"error: {e}\n")
-    if a.readme is None:
+    if a.page is None:
         print(table)
     else:
-        a.readme.write_text(replace_block(a.readme.read_text(), a.table, table))
+        a.page.write_text(replace_block(a.page.read_text(), a.table, table))
     return 0
 
 

@@ -26,6 +26,7 @@ OUT = Path(__file__).parent / "platoon-string.png"
 
 
 def main(out: Path = OUT) -> None:
+    """Run the platoons and write the figure to ``out``."""
     with tempfile.TemporaryDirectory() as tmp:
         logs = []
         for name, opts in RUNS:

@@ -102,7 +102,6 @@ def test_the_site_builds_strict_offline_without_web_fonts(site):
     assert "<h1" in home
     for text in (home, page(site, "reference/cli")):
         assert "fonts.googleapis" not in text and "fonts.gstatic" not in text
-    assert not (site / "README.proposed").exists() and not (site / "README.proposed.md").exists()
     assert not list(site.rglob("*.py")), "the scripts in docs/ are not part of the site"
 
 

@@ -4,7 +4,7 @@ Each test runs something short (a few simulated seconds, 2–5 followers) and re
 what the table shows from the MCAP messages themselves (read with mcap's own reader and
 the official decoders, ``tests/raw_mcap.py``, not bas_acc's), from SUMO's own positions,
 or from the OpenACC file's columns. The full tables take minutes (``python
-docs/make_tables.py platoon``, ``openacc``), so no test regenerates the README's blocks;
+docs/make_tables.py platoon``, ``openacc``), so no test regenerates the docs' blocks;
 one checks that the blocks are there and have the columns the script writes.
 """
 
@@ -235,13 +235,13 @@ def test_replace_block_and_the_readme_blocks():
     )
     with pytest.raises(ValueError, match=re.escape("<!-- table:openacc -->")):
         mt.replace_block(text, "openacc", "x")
-    readme = (ROOT / "README.md").read_text()
-    for name, header in (
-        ("platoon", mt.platoon_markdown([])),
-        ("openacc", mt.openacc_markdown([])),
+    for name, page, header in (
+        ("platoon", "docs/explanation/string-stability.md", mt.platoon_markdown([])),
+        ("openacc", "docs/how-to/replay.md", mt.openacc_markdown([])),
     ):
-        block = readme.split(f"<!-- table:{name} -->\n", 1)[1].split(f"<!-- /table:{name} -->")[0]
-        assert block.startswith(header + "\n"), f"README block {name} has other columns"
+        text = (ROOT / page).read_text()
+        block = text.split(f"<!-- table:{name} -->\n", 1)[1].split(f"<!-- /table:{name} -->")[0]
+        assert block.startswith(header + "\n"), f"{page}: block {name} has other columns"
         assert len(block.splitlines()) > 2
 
 
@@ -252,7 +252,7 @@ def test_replace_block_and_the_readme_blocks():
         (["platoon", "--duration", "-1"], "--duration must be a finite number of seconds > 0"),
         (["platoon", "--world", "mars"], "--world must be one of"),
         (["openacc", "--file", "/nonexistent.csv"], "--file must be an OpenACC CSV file"),
-        (["analytic", "--readme", "README.md"], "--readme takes an existing README"),
+        (["analytic", "--page", "README.md"], "--page takes an existing page"),
     ],
 )
 def test_bad_arguments_are_one_line_and_exit_2(args, message, capsys):
