@@ -117,7 +117,8 @@ ALLOWED = ", ".join(sorted({f for f in FIELDS if f not in ("out", "record")} | C
         (
             '[axes]\ncontroller = ["pidb", "lqr"]',
             "batch.toml: run 2 (controller='lqr'): controller must be one of "
-            "cbf-qp, idm, pid, pidb, pidb-iso, sumo-acc, sumo-cacc, sumo-idm or package.module:Class, "
+            "cbf-qp, idm, pid, pidb, pidb-iso, sumo-acc, sumo-cacc, sumo-idm "
+            "or package.module:Class, "
             "got controller='lqr'",
         ),
         (

@@ -72,7 +72,8 @@ def test_options_are_declared_once_and_shared_by_name():
 
 def test_unknown_controller_is_a_clear_error():
     with pytest.raises(ConfigError, match=re.escape(
-        "controller must be one of cbf-qp, idm, pid, pidb, pidb-iso, sumo-acc, sumo-cacc, sumo-idm or "
+        "controller must be one of cbf-qp, idm, pid, pidb, pidb-iso, sumo-acc, sumo-cacc, "
+        "sumo-idm or "
         "package.module:Class, got controller='x'"
     )):  # fmt: skip
         make_controller("x")
