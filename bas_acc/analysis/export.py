@@ -17,11 +17,12 @@ values="/ego/state.v")``. Its events table has a ``vehicle`` column too
 (empty for the run's own events, as ``end``). A long table keeps one column per
 field whatever the number of vehicles (a wide one would have N × 25) and holds
 vehicles whose steps differ (SUMO vehicles that enter or leave).
-pyarrow is imported only when a table is written. Both files are checked
+pyarrow is imported only when a table is written. Every file is checked
 before anything is written (:func:`bas_acc.outputs.output_file`: never an
-input, never a folder) and written under a temporary name in the same folder,
-then renamed: a write that fails halfway (a full disk) leaves no file that
-looks complete.
+input, never a folder; ``out`` a regular file or a new path; the events and
+traffic tables, which the user did not name, never over an existing file) and
+written under a temporary name in the same folder, then renamed: a write that
+fails halfway (a full disk) leaves no file that looks complete.
 """
 
 from __future__ import annotations
@@ -188,8 +189,10 @@ def export_paths(
     """The format, table path and events path of an export to ``out``, all checked.
 
     ``fmt`` defaults to the suffix of ``out``. Raises :class:`ConfigError` for an
-    unknown format, and when either file is a folder, lies under a file, cannot
-    be created or is one of ``inputs``.
+    unknown format; when either file is a folder, lies under a file, cannot be
+    created or is one of ``inputs``; when ``out`` exists and is not a regular
+    file (a device, a FIFO: the events would go beside it); and when the events
+    file, which the user did not name, exists (it is never written over).
     """
     out = Path(out)
     if fmt is None:
@@ -199,11 +202,14 @@ def export_paths(
     except ValueError:
         raise ConfigError(f"format must be csv or parquet, got format={str(fmt)!r}") from None
     sources = list(inputs)
-    output_file(out, "out", inputs=sources)
+    output_file(out, "out", inputs=sources, through=False, why=_BESIDE_OUT)
     ev_out = events_path(out, fmt)
-    output_file(ev_out, "events output", inputs=sources)
-    output_file(events_path(out, fmt, "traffic"), "traffic output", inputs=sources)
+    output_file(ev_out, "events output", inputs=sources, named=False, why=_BESIDE)
     return fmt, out, ev_out
+
+
+_BESIDE_OUT = " (export writes its events table beside it)"
+_BESIDE = " (export writes it beside out)"
 
 
 def export_log(
@@ -236,12 +242,14 @@ def export_log(
     else:
         steps = step_table(log)
         events = events_table(log)
+    traffic = traffic_table(log)
+    tr_out = events_path(out, fmt, "traffic")
+    if traffic is not None:  # checked before anything is written
+        output_file(tr_out, "traffic output", inputs=[log.path], named=False, why=_BESIDE)
     _write(steps, out, fmt)
     _write(events, ev_out, fmt)
-    traffic = traffic_table(log)
     if traffic is None:
         return out, ev_out
-    tr_out = events_path(out, fmt, "traffic")
     _write(traffic, tr_out, fmt)
     return out, ev_out, tr_out
 

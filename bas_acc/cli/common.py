@@ -177,12 +177,12 @@ def run_output(cfg: Any, config: Path | None = None) -> Path | None:
     one line if it cannot be written or is one of the run's input files.
     """
     from bas_acc.cosim.run import default_log_path
-    from bas_acc.outputs import output_file
+    from bas_acc.log.recorder import check_log_path
 
     if not getattr(cfg, "record", True):
         return None
     path = Path(cfg.out) if cfg.out else default_log_path(cfg)
-    return output_file(path, "out", inputs=run_inputs(cfg, config))
+    return check_log_path(path, inputs=run_inputs(cfg, config))
 
 
 def raise_if_stopped(stop: Stop, outcome: Any) -> None:

@@ -351,7 +351,10 @@ def layout_cmd(
     from bas_acc.outputs import output_file
 
     target = layout_path(path) if out is None else out
-    output_file(target, "out", inputs=[path])
+    if out is None:  # a name of ours: never over an existing file
+        output_file(target, "out", inputs=[path], named=False, why=" (the default beside LOG)")
+    else:
+        output_file(target, "out", inputs=[path])
     log = _read(path)
     typer.echo(str(write_layout(log_layout(log), target, inputs=[path])))
 

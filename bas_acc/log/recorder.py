@@ -67,6 +67,7 @@ from bas_acc.log.topics import (
     step_fields,
     wire_layout,
 )
+from bas_acc.outputs import output_file
 
 __all__ = [
     "Recorder",
@@ -78,6 +79,7 @@ __all__ = [
     "DEFAULT_TAU_D",
     "as_logged",
     "Decimated",
+    "check_log_path",
     "log_channels",
 ]
 
@@ -125,6 +127,20 @@ def open_writer(
             Path(target), allow_overwrite=True, context=context, writer_options=options
         )
     return foxglove.open_mcap(target, context=context, writer_options=options)
+
+
+def check_log_path(
+    path: str | os.PathLike[str], inputs: Sequence[str | os.PathLike[str]] = ()
+) -> Path:
+    """Check a log's path ``out`` before anything runs (:func:`~bas_acc.outputs.output_file`).
+
+    An existing target must be a regular file (a symlink to one is followed): the
+    MCAP writer seeks back in its file, so a device, a FIFO or ``/dev/stdout`` is
+    refused in one line, not written until the writer breaks.
+    """
+    return output_file(
+        path, "out", inputs=inputs, through=False, why=" (an MCAP log is written with seeks)"
+    )
 
 
 def _jsonable(value: object) -> object:
@@ -244,8 +260,9 @@ logging.getLogger("foxglove.log_sink_set").addFilter(_QuietWriteFailures())
 class Recorder:
     """Write one run to an MCAP file that opens in Foxglove.
 
-    ``path`` is a file path (overwritten) or a writable, seekable binary
-    stream, which :meth:`finish` leaves open. ``run_config`` is the resolved
+    ``path`` is a file path (overwritten in place; checked by
+    :func:`check_log_path`: a regular file or a new path) or a writable,
+    seekable binary stream, which :meth:`finish` leaves open. ``run_config`` is the resolved
     configuration, written whole into the ``run`` metadata record; the files in
     ``attachments`` are attached; ``/scene`` is written at ``scene_hz`` [Hz].
     ``compression`` is ``zstd`` (default), ``lz4`` or ``none`` (see
@@ -305,6 +322,10 @@ class Recorder:
         columns: Any = None,
         omit: Sequence[str] = (),
     ) -> None:
+        if isinstance(path, (str, os.PathLike)):
+            check_log_path(path)
+        elif not path.seekable():
+            raise ConfigError("a log stream must be seekable (the MCAP writer seeks back in it)")
         self.path = path
         unknown = sorted(set(omit) - {t.name for t in _STEP_TOPICS})
         if unknown:

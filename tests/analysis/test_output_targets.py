@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import stat
 from pathlib import Path
 
 import pytest
@@ -76,9 +77,13 @@ def test_unwritable_targets_are_one_line(cli, log_copy, tmp_path, command):
     assert read_only.read_text() == "keep"
 
 
-def test_a_full_device_is_one_line_and_leaves_nothing(cli, log_copy, tmp_path):
-    res = cli("export", log_copy, "-o", "/dev/full", "--format", "csv")
-    assert_one_line_exit_2(res, "cannot write out '/dev/full'", "No space left on device")
+def test_a_fifo_out_is_refused_and_left_alone(cli, log_copy, tmp_path):
+    fifo = tmp_path / "pipe"  # not a regular file: the events table cannot go beside it
+    os.mkfifo(fifo)
+    res = cli("export", log_copy, "-o", fifo, "--format", "csv")
+    assert_one_line_exit_2(res, f"got out='{fifo}' (a FIFO)")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "run.mcap"]
 
 
 def test_a_write_that_fails_halfway_leaves_no_file(tmp_path):

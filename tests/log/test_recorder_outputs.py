@@ -46,7 +46,8 @@ def _run(args: list[str], tmp: Path, **kw) -> subprocess.CompletedProcess[str]:
         ("DIR", "error: out must be a file path, got out='DIR' (a folder)"),
         (str(PAPER_NET), f"error: out must not be an input file, got out='{PAPER_NET}' (the "
                          f"input '{PAPER_NET}'); refusing to write over it"),
-        ("/dev/full", "error: cannot write log '/dev/full': No space left on device"),
+        ("/dev/full", "error: out must be a regular file or a new path (an MCAP log is "
+                      "written with seeks), got out='/dev/full' (a character device)"),
     ],
 )  # fmt: skip
 def test_an_unwritable_out_is_one_line_and_exit_2(tmp_path, out, message):
