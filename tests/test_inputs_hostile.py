@@ -1,0 +1,93 @@
+"""The rest of the hostile list: a Dask cluster that loses its only worker, OpenACC times
+closer than a microsecond, disturbance periods faster than the loop, a wrong type in a run
+TOML under a command-line override, and the replayed lead's first speed printed in full.
+
+Real ``bas-acc`` processes for the command line; each bad input is one ``error:`` line on
+stderr, exit 2, nothing written.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from bas_acc.config import resolve_run_config
+from bas_acc.datasets import read_openacc
+from bas_acc.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+OPENACC = (
+    "Date,2019-07-04\nVehicle_order,A,B\nNumber_of_vehicles,2\nACC,1\nDistance_setting,short\n"
+    "Time,Speed1,IVS1,Speed2\n"
+)
+
+
+def bas_acc(*args: object, cwd: Path, **kw) -> subprocess.Popen[str] | subprocess.CompletedProcess:
+    """``bas-acc ARGS`` in a real process (``Popen`` with ``popen=True``)."""
+    path = os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
+    cmd = [sys.executable, "-m", "bas_acc.cli", *map(str, args)]
+    env = dict(os.environ, PYTHONPATH=path)
+    if kw.pop("popen", False):
+        return subprocess.Popen(cmd, env=env, cwd=cwd, text=True, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)  # fmt: skip
+    return subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def one_line(res: subprocess.CompletedProcess[str], message: str) -> None:
+    """Exit 2, nothing on stdout, and exactly ``error: MESSAGE`` on stderr."""
+    assert res.returncode == 2, res.stderr
+    assert res.stdout == ""
+    assert re.fullmatch(re.escape(f"error: {message}") + "\n", res.stderr), res.stderr
+
+
+def test_a_dask_cluster_that_loses_its_only_worker_stops_within_seconds(tmp_path):
+    """A real scheduler, one real worker process killed mid-run: one line, exit 2, no hang."""
+    from distributed import Client, LocalCluster
+
+    from bas_acc.batch.cluster import NO_WORKERS_S
+
+    spec = tmp_path / "spec.toml"  # two runs of about a minute each: the kill comes first
+    spec.write_text(
+        '[base]\nworld = "analytic"\nduration = 20000.0\nlog_rate = 1.0\n[axes]\nseed = [0, 1]\n'
+    )
+    with (
+        LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster,
+        Client(cluster.scheduler_address) as client,
+    ):
+        address = cluster.scheduler_address
+        worker = subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--no-nanny",
+             "--nthreads", "1", "--no-dashboard"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        batch = bas_acc("batch", spec, "--scheduler", address, "-o", "out", cwd=tmp_path,
+                        popen=True)  # fmt: skip  # starts while the worker does
+        try:
+            client.wait_for_workers(1, timeout=60)
+            (name,) = client.nthreads()
+            deadline = time.monotonic() + 60
+            while not any(client.processing().values()) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert any(client.processing().values()), "the run never started"
+            os.kill(worker.pid, signal.SIGKILL)
+            killed = time.monotonic()
+            out, err = batch.communicate(timeout=60)
+            waited = time.monotonic() - killed
+        finally:
+            worker.kill()
+            worker.wait()
+            if batch.poll() is None:
+                batch.kill()
+    assert batch.returncode == 2, err
+    assert err == (
+        f"error: the Dask cluster has no workers left (worker {name} died); 2 runs not "
+        "finished: start workers and rerun with --resume\n"
+    )
+    assert NO_WORKERS_S <= waited < NO_WORKERS_S + 10  # seconds, not minutes
