@@ -91,3 +91,19 @@ def test_a_dask_cluster_that_loses_its_only_worker_stops_within_seconds(tmp_path
         "finished: start workers and rerun with --resume\n"
     )
     assert NO_WORKERS_S <= waited < NO_WORKERS_S + 10  # seconds, not minutes
+
+
+def test_openacc_times_closer_than_a_microsecond_are_refused(tmp_path):
+    csv = tmp_path / "close.csv"
+    csv.write_text(OPENACC + "0.0,11,60,12\n1e-10,11.2,60,12\n0.2,11.3,60,12\n")
+    message = (
+        f"{csv.name}: line 8: Time must grow by at least 1e-06 s a sample, got 1e-10 after 0.0"
+    )
+    with pytest.raises(ConfigError, match=re.escape(f"{csv.parent}/{message}")):
+        read_openacc(csv)
+    res = bas_acc("run", "--world", "analytic", "--lead", f"openacc(path={csv.name}, vehicle=1)",
+                  "--no-record", cwd=tmp_path)  # fmt: skip
+    one_line(res, message)  # no numpy warnings, no 5e-09-s run
+    # a microsecond apart is a recording (if an odd one)
+    csv.write_text(OPENACC + "0.0,11,60,12\n1e-6,11,60,12\n0.2,11.3,60,12\n")
+    assert read_openacc(csv).t[1] == pytest.approx(1e-6)

@@ -16,9 +16,9 @@ is a CSV with five metadata rows, a header row and one row per sample:
 (``E``/``N``/``U`` or ``Lon``/``Lat``/``Alt``) and any other columns are not read.
 An empty cell is a missing value (NaN here); anything else must be a finite
 number (``NaN`` or ``inf`` written out is refused). ``Time`` must be given on
-every row and grow; the file's times may start anywhere, :attr:`OpenACC.t`
-starts at 0. Every problem is one :class:`ConfigError` line naming the file,
-the line and the column.
+every row and grow by at least :data:`MIN_TIME_STEP` (a microsecond) a sample; the
+file's times may start anywhere, :attr:`OpenACC.t` starts at 0. Every problem is one
+:class:`ConfigError` line naming the file, the line and the column.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ METADATA_ROWS = ("Date", "Vehicle_order", "Number_of_vehicles", "ACC", "Distance
 MAX_VEHICLES = 100  # a platoon file with more cars is a typo in Number_of_vehicles
 MAX_SPEED = 100.0  # [m/s] as bas_acc.config.MAX_SPEED
 MAX_SPACING = 1.0e4  # [m] beyond any sensor's range
+MIN_TIME_STEP = 1.0e-6  # [s] samples closer than this are a unit error, not a 10-Hz recording
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,7 +187,12 @@ def read_openacc(path: str | Path) -> OpenACC:
         if math.isnan(t):
             raise ConfigError(f"{p}: line {line}: Time is empty; every sample needs its time")
         if time and t <= time[-1]:
-            raise ConfigError(f"{p}: line {line}: Time must increase, got {t:g} after {time[-1]:g}")
+            raise ConfigError(f"{p}: line {line}: Time must increase, got {t!r} after {time[-1]!r}")
+        if time and t - time[-1] < MIN_TIME_STEP:
+            raise ConfigError(
+                f"{p}: line {line}: Time must grow by at least {MIN_TIME_STEP:g} s a sample, "
+                f"got {t!r} after {time[-1]!r}"
+            )
         time.append(t)
         for name, out in values.items():
             high = MAX_SPEED if name.startswith("Speed") else MAX_SPACING
