@@ -80,10 +80,17 @@ def _text(name: str, value: object, *, optional: bool = True) -> str | None:
 
 @functools.lru_cache(maxsize=256)
 def _disturbance_channels(specs: tuple[str, ...], dt: float) -> tuple[Any, ...]:
-    """The parsed disturbance specs (seed-free, so one check serves every seed)."""
+    """The parsed disturbance specs (seed-free, so one check serves every seed).
+
+    Each is checked against the control period ``dt`` too: no period below 2·dt,
+    the rule of the lead's sinusoid.
+    """
     from bas_acc.disturbances import parse_disturbance
 
-    return tuple(parse_disturbance(s, dt=dt) for s in specs)
+    channels = tuple(parse_disturbance(s, dt=dt) for s in specs)
+    for spec, channel in zip(specs, channels, strict=True):
+        channel.check_dt(dt, f" in {spec!r}")
+    return channels
 
 
 def check_log_rate(rate: object, dt: float) -> float:

@@ -107,3 +107,28 @@ def test_openacc_times_closer_than_a_microsecond_are_refused(tmp_path):
     # a microsecond apart is a recording (if an odd one)
     csv.write_text(OPENACC + "0.0,11,60,12\n1e-6,11,60,12\n0.2,11.3,60,12\n")
     assert read_openacc(csv).t[1] == pytest.approx(1e-6)
+
+
+def test_disturbance_periods_are_checked_like_the_lead_sinusoid(tmp_path):
+    spec = "actuator:sine(amp=1, period=1e-308)"
+    toml = tmp_path / "run.toml"
+    toml.write_text(f'world = "analytic"\nduration = 1.0\ndisturbances = ["{spec}"]\n')
+    res = bas_acc("run", "--config", toml, "--no-record", cwd=tmp_path)
+    one_line(
+        res,
+        "disturbance sine period must be at least 2*dt=0.02 s (the control period cannot "
+        f"follow a faster signal), got period=1e-308 in '{spec}'",
+    )
+    lead = "lead sinusoid period must be at least 2*dt=0.002 s (the control period cannot"
+    with pytest.raises(ConfigError, match=re.escape(lead)):  # the same rule, the same words
+        resolve_run_config(world="analytic", dt=0.001, lead="sinusoid(period=0.0015)")
+    for bad in (
+        "actuator:pulse(amp=1, period=0.015, width=0.01)",
+        "lead:stopgo(period=0.01, amp=1)",
+    ):
+        with pytest.raises(ConfigError, match=r"period must be at least 2\*dt=0\.02 s"):
+            resolve_run_config(world="analytic", duration=1.0, disturbances=[bad])
+    fast = "sensor_D:sine(amp=1, period=0.02)"  # 2·dt exactly: allowed
+    assert resolve_run_config(world="analytic", duration=1.0, disturbances=[fast]).disturbances == (
+        fast,
+    )

@@ -74,14 +74,11 @@ def _initial(value: object) -> tuple[float, float, float]:
 @functools.lru_cache(maxsize=256)
 def _lead_profile(spec: str, default_v: float, dt: float) -> Any:
     """The parsed lead profile (cached: a batch checks the same spec for many runs)."""
-    from bas_acc.lead.scripted import Sinusoid, parse_lead_profile
+    from bas_acc.lead.scripted import Sinusoid, check_period, parse_lead_profile
 
     profile = parse_lead_profile(spec, default_v=default_v)
-    if isinstance(profile, Sinusoid) and profile.period < 2 * dt:
-        raise ConfigError(
-            f"lead sinusoid period must be at least 2*dt={2 * dt:g} s (the control period "
-            f"cannot follow a faster lead), got period={profile.period:g} in lead='{spec}'"
-        )
+    if isinstance(profile, Sinusoid):
+        check_period("lead sinusoid", profile.period, dt, f" in lead='{spec}'")
     return profile
 
 

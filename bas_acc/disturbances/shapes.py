@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from bas_acc.disturbances.channels import Channel
 from bas_acc.errors import ConfigError
-from bas_acc.lead.scripted import number_text
+from bas_acc.lead.scripted import check_period, number_text
 
 __all__ = [
     "EPS_T", "CHUNK",  # time tolerance and draw chunks
@@ -72,6 +72,16 @@ class Params:
         """Canonical text form (parses back to an equal object)."""
         args = ", ".join(f"{k}={number_text(v)}" for k, v in self.params().items())
         return f"{self.name}({args})"
+
+    def check_dt(self, dt: float, where: str = "") -> None:
+        """Refuse a ``period`` shorter than two control periods ``dt`` [s] (it would alias).
+
+        The rule of the lead's sinusoid (:func:`bas_acc.lead.scripted.check_period`);
+        a term without a period passes.
+        """
+        period = getattr(self, "period", None)
+        if period is not None:
+            check_period(f"disturbance {self.label()}", period, dt, where)
 
     @classmethod
     def label(cls) -> str:
@@ -279,3 +289,8 @@ class ChannelDisturbance:
     def spec(self) -> str:
         """Canonical text form."""
         return f"{self.channel.value}:" + "+".join(s.spec for s in self.terms)
+
+    def check_dt(self, dt: float, where: str = "") -> None:
+        """Check every term against the control period ``dt`` [s] (:meth:`Params.check_dt`)."""
+        for term in self.terms:
+            term.check_dt(dt, where)

@@ -35,12 +35,27 @@ __all__ = [
     "Piecewise",
     "Recorded",
     "Cycle",
+    "check_period",
 ]
 
 
 def number_text(x: float) -> str:
     """``x`` in a text form (``%g`` where that is exact, else repr): parses back to ``x``."""
     return f"{x:g}" if float(f"{x:g}") == x else repr(x)
+
+
+def check_period(what: str, period: float, dt: float, where: str = "") -> None:
+    """Refuse a periodic signal faster than the loop can follow: ``period`` >= 2·``dt``.
+
+    The control loop samples every ``dt`` [s]; a shorter period is aliased into
+    a different signal (the lead's sinusoid, a disturbance's sine, pulse or
+    wave). ``what`` names the signal, ``where`` ends the message (`` in '...'``).
+    """
+    if period < 2 * dt:
+        raise ConfigError(
+            f"{what} period must be at least 2*dt={2 * dt:g} s (the control period cannot "
+            f"follow a faster signal), got period={period:g}{where}"
+        )
 
 
 def _nums(xs: tuple[float, ...]) -> str:
