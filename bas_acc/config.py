@@ -78,6 +78,59 @@ def _text(name: str, value: object, *, optional: bool = True) -> str | None:
     return value.strip()
 
 
+def _seed(value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not (0 <= value <= MAX_SEED):
+        raise ConfigError(f"seed must be an integer in [0, {MAX_SEED}], got seed={value!r}")
+    return value
+
+
+def _record(value: object) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"record must be true or false, got record={value!r}")
+    return value
+
+
+def _specs(value: object) -> tuple[str, ...]:
+    """``disturbances``: a list of spec strings (one string: a list of one)."""
+    specs = (value,) if isinstance(value, str) else value
+    if not isinstance(specs, (tuple, list)) or not all(isinstance(s, str) for s in specs):
+        raise ConfigError(
+            f"disturbances must be a list of disturbance specs, got disturbances={value!r}"
+        )
+    return tuple(specs)
+
+
+def _table(name: str) -> Any:
+    def check(value: object) -> object:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{name} must be a table of options, got {name}={value!r}")
+        return value
+
+    return check
+
+
+#: Each run field's own check (type and domain), whatever the other fields say:
+#: :class:`RunConfig` runs them, and :func:`load_run_toml` runs them on a file's
+#: values before anything is merged (a bad file stays bad when the command line
+#: overrides its value). Which world or controller a name means, whether
+#: ``log_rate`` divides ``1/dt`` and what the specs parse to need the whole run.
+_FIELD_CHECKS: dict[str, Any] = {
+    "world": lambda v: _text("world", v, optional=False),
+    "world_options": _table("world_options"),
+    "controller": lambda v: _text("controller", v, optional=False),
+    "controller_options": _table("controller_options"),
+    "v_desired": lambda v: _number("v_desired", v, high=MAX_SPEED, unit=" m/s"),
+    "tau_d": lambda v: _number("tau_d", v, high=MAX_TAU_D, unit=" s"),
+    "disturbances": _specs,
+    "duration": lambda v: _number("duration", v),
+    "dt": lambda v: _number("dt", v, high=1.0, unit=" s"),
+    "seed": _seed,
+    "out": lambda v: _text("out", v),
+    "record": _record,
+    "log_rate": lambda v: _number("log_rate", v, unit=" Hz"),
+}
+
+
 @functools.lru_cache(maxsize=256)
 def _disturbance_channels(specs: tuple[str, ...], dt: float) -> tuple[Any, ...]:
     """The parsed disturbance specs (seed-free, so one check serves every seed).
@@ -155,10 +208,8 @@ class RunConfig:
         set_(self, "world", world)
         controller = _controller_name(self.controller)
         set_(self, "controller", controller)
-        set_(self, "v_desired", _number("v_desired", self.v_desired, high=MAX_SPEED, unit=" m/s"))
-        set_(self, "tau_d", _number("tau_d", self.tau_d, high=MAX_TAU_D, unit=" s"))
-        set_(self, "dt", _number("dt", self.dt, high=1.0, unit=" s"))
-        set_(self, "duration", _number("duration", self.duration))
+        for name in ("v_desired", "tau_d", "dt", "duration"):
+            set_(self, name, _FIELD_CHECKS[name](getattr(self, name)))
         if self.duration < self.dt:
             raise ConfigError(
                 f"duration must be at least dt={self.dt:g} s, got duration={self.duration!r}"
@@ -169,14 +220,8 @@ class RunConfig:
                 f"duration/dt must be at most {MAX_STEPS:.0e} steps, got {steps:.3g} "
                 f"(duration={self.duration:g} s, dt={self.dt:g} s)"
             )
-        if (
-            isinstance(self.seed, bool)
-            or not isinstance(self.seed, int)
-            or not (0 <= self.seed <= MAX_SEED)
-        ):
-            raise ConfigError(f"seed must be an integer in [0, {MAX_SEED}], got seed={self.seed!r}")
-        if not isinstance(self.record, bool):
-            raise ConfigError(f"record must be true or false, got record={self.record!r}")
+        _seed(self.seed)
+        _record(self.record)
         if self.log_rate is not None:
             set_(self, "log_rate", check_log_rate(self.log_rate, self.dt))
         set_(self, "out", _text("out", self.out))
@@ -370,14 +415,7 @@ class RunConfig:
         return next((str(m) for m in models if m), "")
 
     def _check_disturbances(self, set_: Any, world: str, controller: str) -> None:
-        specs = self.disturbances
-        if isinstance(specs, str):
-            specs = (specs,)
-        if not isinstance(specs, (tuple, list)) or not all(isinstance(s, str) for s in specs):
-            raise ConfigError(
-                f"disturbances must be a list of disturbance specs, got disturbances={specs!r}"
-            )
-        specs = tuple(specs)
+        specs = _specs(self.disturbances)
         set_(self, "disturbances", specs)
         if not specs:
             return
@@ -636,9 +674,12 @@ def resolve_run_config(**given: Any) -> RunConfig:
 
 
 def load_run_toml(path: str | Path) -> dict[str, Any]:
-    """Read a run file (the keys of a run, flat) into a dict; unknown keys fail.
+    """Read a run file (the keys of a run, flat) into a dict; unknown keys and bad values fail.
 
-    The keys are :data:`FIELDS` (the run's fields and every registered world's
+    Each value is checked on its own (its type and domain, :data:`_FIELD_CHECKS`;
+    a world's or controller's number, flag or table option by its declared
+    kind) before the command line is merged, so ``out = 9`` is refused even
+    under ``--out``. The keys are :data:`FIELDS` (the run's fields and every registered world's
     options) and every registered controller's options; whether they apply to
     the run's world and controller is :class:`RunConfig`'s to say.
     """
@@ -654,12 +695,27 @@ def load_run_toml(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
     out = normalize_keys(data, str(p))
-    allowed = set(_run_fields()) | set(declared_options())
+    options = {**declared_options(), **_world_options()}
+    allowed = set(_run_fields()) | set(options)
     unknown = sorted(set(out) - allowed)
     if unknown:
         listed = sorted(allowed - set(_CONTAINERS))
         raise ConfigError(f"{p}: unknown key {unknown[0]!r}; allowed: {', '.join(listed)}")
+    for key, value in out.items():
+        try:
+            if key in _FIELD_CHECKS:
+                _FIELD_CHECKS[key](value)
+            elif options[key][0].kind is not str and options[key][0].check is None:
+                options[key][0].parse(value)  # a number, a flag, a table: its type
+        except ConfigError as exc:
+            raise ConfigError(f"{p}: {exc}") from None
     return out
+
+
+def _world_options() -> dict[str, Any]:
+    from bas_acc.cosim.world import declared_world_options
+
+    return declared_world_options()
 
 
 def normalize_keys(table: Mapping[str, Any], where: str) -> dict[str, Any]:

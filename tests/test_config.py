@@ -241,7 +241,7 @@ def _cli_run(monkeypatch, capsys, *args):
         ('record = "yes"', "record must be true or false"),
         ('world = "sumo"\nsumo_config = 5', "sumo_config must be a non-empty string"),
         ("sumo_config = 5", "sumo_config applies only to world sumo, got sumo_config=5 with world='analytic'"),
-        ("highway = 3", "highway applies only to world highway"),
+        ("highway = 3", "run.toml: highway must be a table of options, got highway=3"),
         ('world = "highway"\nhighway = 3', "highway must be a table"),
         ('world = "highway"\n[highway]\nvehicles_count = "many"', "vehicles_count must be a number"),
         ('world = "highway"\n[highway]\nvehicles_count = -3', "vehicles_count must be a number >= 0"),

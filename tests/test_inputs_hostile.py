@@ -132,3 +132,14 @@ def test_disturbance_periods_are_checked_like_the_lead_sinusoid(tmp_path):
     assert resolve_run_config(world="analytic", duration=1.0, disturbances=[fast]).disturbances == (
         fast,
     )
+
+
+def test_a_wrong_type_in_a_run_toml_is_refused_under_an_override(tmp_path):
+    toml = tmp_path / "run.toml"
+    toml.write_text('world = "analytic"\nduration = 1.0\nout = 9\n')
+    before = toml.read_bytes()
+    res = bas_acc("run", "--config", toml.name, "--out", "x.mcap", cwd=tmp_path)
+    one_line(res, "run.toml: out must be a non-empty string, got out=9")
+    assert toml.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [
+        "run.toml"
+    ]
