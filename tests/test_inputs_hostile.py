@@ -143,3 +143,22 @@ def test_a_wrong_type_in_a_run_toml_is_refused_under_an_override(tmp_path):
     assert toml.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [
         "run.toml"
     ]
+
+
+def test_the_replayed_lead_speed_is_printed_in_full_and_pastes(tmp_path, monkeypatch):
+    v0 = 11.127171558284447
+    csv = tmp_path / "lead.csv"
+    csv.write_text(OPENACC + f"0.0,{v0!r},60,12\n0.1,11.2,60,12\n0.2,11.3,60,12\n")
+    lead = f"openacc(path={csv.name}, vehicle=1)"
+    res = bas_acc("run", "--world", "analytic", "--lead", lead, "--initial", "11.1272,12,60",
+                  "--no-record", cwd=tmp_path)  # fmt: skip
+    one_line(
+        res,
+        f"initial V_LEAD=11.1272 m/s contradicts lead {lead}, which starts at "
+        "11.127171558284447 m/s; give one of them",
+    )
+    printed = re.search(r"which starts at (\S+) m/s", res.stderr).group(1)
+    assert float(printed) == v0  # exact, not rounded
+    monkeypatch.chdir(tmp_path)  # the lead's path is relative, as typed
+    cfg = resolve_run_config(world="analytic", lead=lead, initial=f"{printed},12,60")
+    assert cfg.initial == (v0, 12.0, 60.0)

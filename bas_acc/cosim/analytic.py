@@ -22,7 +22,7 @@ from typing import Any
 from bas_acc.config import MAX_SPEED, RunConfig
 from bas_acc.cosim.world import BaseWorld, LeadSnapshot, TrafficSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, UnsafeInitialStateError, WorldError, check_positive
-from bas_acc.lead.scripted import Constant, LeadProfile, Recorded
+from bas_acc.lead.scripted import Constant, LeadProfile, Recorded, number_text
 from bas_acc.plugins import Option
 from bas_acc.vehicle import PAPER_VEHICLE, FollowerState, VehicleParams, acceleration
 
@@ -191,8 +191,8 @@ class AnalyticWorld(BaseWorld):
             if v0 != initial[0]:
                 if given_initial is not None:
                     raise ConfigError(
-                        f"initial V_LEAD={initial[0]:g} m/s contradicts lead {profile.spec}, "
-                        f"which starts at {v0:g} m/s; give one of them"
+                        f"initial V_LEAD={number_text(initial[0])} m/s contradicts lead "
+                        f"{profile.spec}, which starts at {number_text(v0)} m/s; give one of them"
                     )
                 initial = (v0, initial[1], initial[2])
         platoon = options.get("platoon")

@@ -7,7 +7,9 @@ recorded span (:meth:`Replay.check_duration`; a replayed lead is never extrapola
 A replay also supplies the run's defaults (:meth:`Replay.run_defaults`): its span as
 the duration, and the recorded follower's speed and gap at the first sample as the
 initial state, so the replayed situation is the recorded one unless the user says
-otherwise.
+otherwise. An ``initial`` given with a replay starts the lead at its first recorded
+speed exactly; one whose V_LEAD differs is refused, and the message prints that speed
+in full (``number_text``: it parses back to the same float), ready to paste.
 
 ``mcap(path=RUN.mcap)``: the ``/lead/state`` trajectory of a run of any world, read
 with :func:`bas_acc.log.read_log`. Time 0 is the first step with a lead; the replay
