@@ -47,10 +47,11 @@ def one_line(res: subprocess.CompletedProcess[str], message: str) -> None:
 @pytest.fixture(scope="module")
 def log(tmp_path_factory) -> Path:
     """A 2-s analytic run with /traffic (so export writes three tables)."""
-    folder = tmp_path_factory.mktemp("log")
-    res = bas_acc("run", "--world", "analytic", "--duration", "2", "--out", "run.mcap", cwd=folder)
-    assert res.returncode == 0, res.stderr
-    return folder / "run.mcap"
+    from bas_acc.cosim.run import resolve_run_config, run
+
+    path = tmp_path_factory.mktemp("log") / "run.mcap"
+    run(resolve_run_config(world="analytic", duration=2.0), out=path)
+    return path
 
 
 def device(path: Path, minor: int) -> Path | None:
