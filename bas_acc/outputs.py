@@ -99,6 +99,7 @@ def output_file(
     named: bool = True,
     through: bool = True,
     why: str = "",
+    make_folder: bool = True,
 ) -> Path:
     """Check that ``path`` can be written as a file and is none of ``inputs``; make its folder.
 
@@ -106,7 +107,9 @@ def output_file(
     under a file, cannot be created, or is the same file as one of ``inputs``;
     when it exists and ``named`` is false (a file the user did not name, which
     is never written over); when it exists, is not a regular file and
-    ``through`` is false (``why`` says what needs a regular file).
+    ``through`` is false (``why`` says what needs a regular file). With
+    ``make_folder`` false the folder is neither made nor checked (the writer opens
+    the file itself and says why it cannot).
     """
     p = Path(path)
     for source in inputs:
@@ -133,8 +136,9 @@ def output_file(
         return p  # written through in place: its folder is not written
     if p.exists() and not os.access(p, os.W_OK):
         raise ConfigError(f"{field} must be a writable path, got {field}='{p}' (read-only)")
-    real = Path(os.path.realpath(p)) if p.is_symlink() else p
-    _make_folder(real.parent, field, p)
+    if make_folder:
+        real = Path(os.path.realpath(p)) if p.is_symlink() else p
+        _make_folder(real.parent, field, p)
     return p
 
 

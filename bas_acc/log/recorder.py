@@ -130,7 +130,10 @@ def open_writer(
 
 
 def check_log_path(
-    path: str | os.PathLike[str], inputs: Sequence[str | os.PathLike[str]] = ()
+    path: str | os.PathLike[str],
+    inputs: Sequence[str | os.PathLike[str]] = (),
+    *,
+    make_folder: bool = True,
 ) -> Path:
     """Check a log's path ``out`` before anything runs (:func:`~bas_acc.outputs.output_file`).
 
@@ -139,7 +142,12 @@ def check_log_path(
     refused in one line, not written until the writer breaks.
     """
     return output_file(
-        path, "out", inputs=inputs, through=False, why=" (an MCAP log is written with seeks)"
+        path,
+        "out",
+        inputs=inputs,
+        through=False,
+        why=" (an MCAP log is written with seeks)",
+        make_folder=make_folder,
     )
 
 
@@ -323,7 +331,7 @@ class Recorder:
         omit: Sequence[str] = (),
     ) -> None:
         if isinstance(path, (str, os.PathLike)):
-            check_log_path(path)
+            check_log_path(path, make_folder=False)  # start() says why it cannot open it
         elif not path.seekable():
             raise ConfigError("a log stream must be seekable (the MCAP writer seeks back in it)")
         self.path = path
