@@ -146,7 +146,9 @@ def output_folder(path: str | os.PathLike[str], field: str) -> Path:
     """Check that ``path`` is, or can be created as, a writable folder; create it."""
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise ConfigError(f"{field} must be a folder, got {field}='{p}' (a file)")
+        raise ConfigError(
+            f"{field} must be a folder, got {field}='{p}' ({file_kind(p) or 'a file'})"
+        )
     _make_folder(p, field, p)
     return p
 

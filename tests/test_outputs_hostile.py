@@ -260,3 +260,15 @@ def test_a_writer_that_unlinks_on_failure_cannot_remove_a_node(tmp_path):
     with pytest.raises(ConfigError, match=re.escape(f"cannot write out '{full}': No space")):
         write_atomic(full, lambda p: pq.write_table(table, p), "out", (OSError,))
     assert is_char(full) and sorted(p.name for p in tmp_path.iterdir()) == ["full", "null"]
+
+
+def test_an_output_folder_that_is_a_fifo_says_so(tmp_path):
+    from bas_acc.outputs import output_folder
+
+    fifo = tmp_path / "runs"
+    os.mkfifo(fifo)
+    with pytest.raises(
+        ConfigError, match=re.escape(f"out must be a folder, got out='{fifo}' (a FIFO)")
+    ):
+        output_folder(fifo, "out")
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
