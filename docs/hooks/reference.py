@@ -87,9 +87,9 @@ def run_fields() -> dict[str, Domain]:
         "tau_d": Domain(f"finite, in (0, {config.MAX_TAU_D:g}]", "s", 0.0, True, config.MAX_TAU_D),
         "disturbances": Domain(
             "a list of disturbance specs ([Add a lead profile or a disturbance]"
-            "(../how-to/lead-and-disturbances.md)); lead "
-            "ones only in a world with a scripted lead, none when the world's own model "
-            "drives the follower"
+            "(../how-to/lead-and-disturbances.md)); every `period` at least 2·dt (as the "
+            "lead's sinusoid); lead ones only in a world with a scripted lead, none when "
+            "the world's own model drives the follower"
         ),
         "duration": Domain(
             f"finite, > 0, at least `dt`, `duration/dt` at most {config.MAX_STEPS:.0e} steps",
