@@ -26,7 +26,7 @@ def test_pid_violation_message_says_when_how_long_how_deep(acc_run):  # noqa: F8
     m = re.fullmatch(
         r"headway violated at t=(\d+\.\d\d) s for (\d+\.\d\d) s(?: \(still violated at the end\))?,"
         r" min h=(-\d+\.\d\d) m \(D=-?\d+\.\d\d m, v=\d+\.\d\d m/s at t=\d+\.\d\d s, tau=1\.8 s\)"
-        r" in 01-paper-pid\.mcap",
+        r" in 01-paper-pid\.mcap; collision at t=(\d+\.\d{3}) s \(ego hit lead\)",
         text,
     )
     assert m, text
@@ -35,6 +35,8 @@ def test_pid_violation_message_says_when_how_long_how_deep(acc_run):  # noqa: F8
     h = gap["D"] - 1.8 * ego["v"][: gap["D"].size]
     assert float(m.group(1)) == pytest.approx(gap["t"][(h <= 0).argmax()], abs=0.005)
     assert float(m.group(3)) == pytest.approx(h.min(), abs=0.005)
+    # the collision the run's event names: the first step with no gap left (D <= 0)
+    assert float(m.group(4)) == pytest.approx(gap["t"][(gap["D"] <= 0).argmax()], abs=5e-4)
 
 
 def test_pidb_k2_passes_from_a_path_too(acc_run):  # noqa: F811

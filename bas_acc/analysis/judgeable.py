@@ -15,6 +15,7 @@ what is missing, one short phrase each; an empty list means judgeable.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,11 @@ from bas_acc.log.topics import JUDGEABLE_END_REASONS, UNJUDGEABLE_END_REASONS
 
 __all__ = [
     "TAU_MAX",
+    "COLLISION_GAP",
+    "LoggedViolation",
+    "logged_violations",
+    "decimation_note",
+    "evidence_reasons",
     "check_tau",
     "run_tau",
     "config_number",
@@ -34,6 +40,10 @@ __all__ = [
 
 TAU_MAX = 100.0  # [s] largest time headway judged: beyond it τ·v is no headway (and can overflow)
 _EPS = 1e-6  # [s] float slack when comparing times
+#: [m] the largest gap at the step of a collision the follower caused (bumpers touch at 0)
+COLLISION_GAP = 0.5
+_X_TOL = 1e-6  # [m] slack of lead x − ego x against D, plus 1e-9 of |x| (float rounding)
+_H_TOL = 1e-9  # [m] slack of h ≤ 0 at a violation event's logged steps
 
 
 def config_number(config: dict[str, Any] | None, key: str) -> float | None:
@@ -52,6 +62,20 @@ def logged_every(config: dict[str, Any] | None) -> int:
     dec = config.get("log_decimation") if isinstance(config, dict) else None
     k = dec.get("every_steps") if isinstance(dec, dict) else None
     return k if isinstance(k, int) and not isinstance(k, bool) and k >= 1 else 1
+
+
+def decimation_note(log: Any) -> str | None:
+    """The warning a decimated log (``--log-rate``) carries; None for a full-rate log."""
+    k = logged_every(log.run_config)
+    if k == 1:
+        return None
+    rate = (log.run_config.get("log_decimation") or {}).get("rate_hz")
+    hz = f"{rate:g} Hz" if _real(rate) is not None else "rate unknown"
+    return (
+        f"{log.path.name}: decimated log: per-step topics every {k}th step ({hz}); "
+        "metrics recomputed from it are at that rate (the run's own summary used every step; "
+        "the verdict also counts its events, written at every step)"
+    )
 
 
 def check_tau(tau: Any, name: str = "tau") -> float:
@@ -136,6 +160,22 @@ def unjudgeable_reasons(
                 f"/ego/state skips from {_at(ego_t[k])} to {_at(ego_t[k + 1])} "
                 f"({holes.size} holes, logged every {period:g} s)"
             )
+    if dt is not None and ego_t.size > 1:
+        steps = np.diff(ego_t)
+        close = steps < dt - _EPS * (1.0 + dt)
+        if close.any():
+            k = int(np.argmax(close))
+            reasons.append(
+                f"/ego/state steps are {steps[k]:.6g} s apart at {_at(ego_t[k])} (median "
+                f"{float(np.median(steps)):.6g} s), closer than the configured dt={dt:g} s"
+            )
+    backwards = v_measured & (v < 0.0)
+    if backwards.any():
+        k = int(np.argmax(backwards))
+        reasons.append(
+            f"negative follower speed at {_steps(int(backwards.sum()))} with a gap message "
+            f"(first at {_at(t[k])}: v={_num(v[k])} m/s): h = D - tau*v would be inflated"
+        )
     missing = ~v_measured
     if missing.any():
         k = int(np.argmax(missing))
@@ -193,3 +233,203 @@ def _num(x: float) -> str:
     if not math.isfinite(x):
         return "null" if math.isnan(x) else str(x)
     return f"{x:.3f}" if abs(x) < 1e9 else f"{x:.6g}"
+
+
+@dataclass(frozen=True)
+class LoggedViolation:
+    """A violation as the run's own ``violation`` events give it (the run's τ_d, every step).
+
+    ``start_s``/``end_s`` [s] are its start event and its ``end`` (the first safe step)
+    or ``open`` event (the last step, ``open`` true); ``h_m``, ``D_m``, ``v_mps`` are the
+    start event's values (None where it gives none); ``cause`` its ``cause`` (``cut_in``).
+    """
+
+    start_s: float
+    end_s: float
+    open: bool
+    h_m: float | None = None
+    D_m: float | None = None
+    v_mps: float | None = None
+    cause: str | None = None
+
+
+def _real(x: Any) -> float | None:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        return None
+    return float(x)
+
+
+def _detail(event: dict[str, Any]) -> dict[str, Any]:
+    detail = event.get("detail")
+    return detail if isinstance(detail, dict) else {}
+
+
+def logged_violations(events: list[dict[str, Any]], last_s: float) -> list[LoggedViolation]:
+    """The violations the ``violation`` events of ``events`` give, in time order.
+
+    A ``start`` event opens one, the next ``end`` or ``open`` event closes it; an ``end``
+    or ``open`` without a start begins ``duration`` before it (not before 0; at it
+    without one); a
+    violation event of another state is a start. One still open at the end of the log
+    lasts to ``last_s`` [s] (the last step).
+    """
+    out: list[LoggedViolation] = []
+    start: dict[str, Any] | None = None
+
+    def opened(e: dict[str, Any], end_s: float, is_open: bool) -> LoggedViolation:
+        d = _detail(e)
+        cause = d.get("cause")
+        return LoggedViolation(
+            float(e["t"]), end_s, is_open, _real(d.get("h")), _real(d.get("D")),
+            _real(d.get("v")), cause if isinstance(cause, str) else None,
+        )  # fmt: skip
+
+    for e in sorted((e for e in events if e.get("kind") == "violation"), key=lambda e: e["t"]):
+        t, state = float(e["t"]), _detail(e).get("state")
+        if state in ("end", "open"):
+            if start is not None:
+                out.append(opened(start, t, state == "open"))
+            else:
+                duration = _real(_detail(e).get("duration"))
+                begin = max(0.0, t - duration) if duration is not None and duration >= 0 else t
+                out.append(LoggedViolation(begin, t, state == "open"))
+            start = None
+            continue
+        if start is not None:  # a second start: the first ended here
+            out.append(opened(start, t, False))
+        start = e
+    if start is not None:
+        out.append(opened(start, max(last_s, float(start["t"])), True))
+    return out
+
+
+def evidence_reasons(
+    log: Any,
+    t: NDArray[np.float64],
+    D: NDArray[np.float64],
+    v: NDArray[np.float64],
+    v_measured: NDArray[np.bool_],
+    h_run: NDArray[np.float64],
+    tau_run: float,
+    logged: list[LoggedViolation],
+) -> list[str]:
+    """Where the log's evidence disagrees with itself (empty: nowhere); see the module docstring.
+
+    ``t``, ``D``, ``v``, ``v_measured`` are per ``/acc/gap`` message as for
+    :func:`unjudgeable_reasons`, ``h_run`` is ``D − tau_run·v`` with the run's τ_d
+    (the τ its violation events were written with), ``logged`` its
+    :func:`logged_violations`.
+    """
+    reasons: list[str] = []
+    config = log.run_config if isinstance(log.run_config, dict) else {}
+    ego = log.topic("/ego/state")
+    ego_t = np.asarray(ego["t"], dtype=float)
+    last = float(ego_t[-1])
+    dt = config_number(config, "dt")
+    every = logged_every(config)
+    steps = np.diff(ego_t)
+    period = (
+        dt * every if dt is not None and dt > 0 else (float(np.max(steps)) if steps.size else 0.0)
+    )
+    late = [e for e in log.events if e.get("kind") != "end" and float(e["t"]) > last + _EPS]
+    if late:
+        first = min(late, key=lambda e: e["t"])
+        reasons.append(
+            f"{len(late)} event{'s' if len(late) > 1 else ''} after the last step at "
+            f"t={last:.3f} s (first: {first.get('kind')} at t={float(first['t']):.3f} s)"
+        )
+    reasons += _position_reasons(log, t, D, ego)
+    reasons += _collision_reasons(log, t, D, v, ego_t, period, config)
+    for lv in logged:
+        lo = lv.start_s - _EPS
+        hi = lv.end_s + _EPS if lv.open else lv.end_s - _EPS
+        inside = (t >= lo) & (t <= hi) & v_measured & np.isfinite(h_run)
+        span = f"violation event at t={lv.start_s:.3f} s"
+        if inside.any():
+            safe = inside & (h_run > _H_TOL)
+            if safe.any():
+                k = int(np.argmax(safe))
+                reasons.append(
+                    f"{span}, but h={_num(h_run[k])} m > 0 at {_at(t[k])} inside it "
+                    f"(tau={tau_run:g} s, {_steps(int(safe.sum()))})"
+                )
+        elif every == 1 and lv.end_s > lv.start_s - _EPS:
+            reasons.append(f"{span}, but no /acc/gap message from it to t={lv.end_s:.3f} s")
+    return reasons
+
+
+def _position_reasons(
+    log: Any, t: NDArray[np.float64], D: NDArray[np.float64], ego: dict[str, Any]
+) -> list[str]:
+    """Lead x − ego x against D where all three are logged at one instant."""
+    lead = log.topics.get("/lead/state") or {}
+    if "x" not in ego or "x" not in lead or not len(lead.get("t", ())):
+        return []
+    ns_gap, ns_ego, ns_lead = (
+        np.rint(np.asarray(x, dtype=float) * 1e9).astype(np.int64) for x in (t, ego["t"], lead["t"])
+    )
+    common, i_gap, i_lead = np.intersect1d(ns_gap, ns_lead, return_indices=True)
+    common, j, i_ego = np.intersect1d(common, ns_ego, return_indices=True)
+    i_gap, i_lead = i_gap[j], i_lead[j]
+    x_ego = np.asarray(ego["x"], dtype=float)[i_ego]
+    x_lead = np.asarray(lead["x"], dtype=float)[i_lead]
+    gap = D[i_gap]
+    with np.errstate(over="ignore", invalid="ignore"):
+        diff = np.abs(x_lead - x_ego - gap)
+        tol = _X_TOL + 1e-9 * np.maximum(np.abs(x_lead), np.abs(x_ego))
+    known = np.isfinite(x_ego) & np.isfinite(x_lead) & np.isfinite(gap)
+    bad = known & ~(diff <= tol)
+    if not bad.any():
+        return []
+    k = int(np.argmax(bad))
+    return [
+        f"lead x - ego x is not the gap D at {_steps(int(bad.sum()))} (first at "
+        f"{_at(t[i_gap[k]])}: x_lead - x_ego = {_num(x_lead[k] - x_ego[k])} m, "
+        f"D = {_num(gap[k])} m)"
+    ]
+
+
+def _collision_reasons(
+    log: Any,
+    t: NDArray[np.float64],
+    D: NDArray[np.float64],
+    v: NDArray[np.float64],
+    ego_t: NDArray[np.float64],
+    period: float,
+    config: dict[str, Any],
+) -> list[str]:
+    """Every collision has a step near it; one the follower caused, a small gap before it."""
+    lead = log.topics.get("/lead/state") or {}
+    lead_ns = np.rint(np.asarray(lead.get("t", ()), dtype=float) * 1e9).astype(np.int64)
+    ids = lead.get("id")
+    out = []
+    for e in log.events:
+        if e.get("kind") != "collision":
+            continue
+        tc = float(e["t"])
+        what = f"collision at t={tc:.3f} s"
+        if not np.any(np.abs(ego_t - tc) <= period + _EPS):
+            out.append(f"{what}, but no /ego/state step within {period:g} s of it")
+            continue
+        d = _detail(e)
+        me = d.get("vehicle") or config.get("ego") or "ego"
+        if d.get("collider") != me:
+            continue  # the follower was hit, or two others collided: nothing to compare
+        victim = d.get("victim")
+        before = np.flatnonzero((t >= tc - period - _EPS) & (t <= tc + _EPS))
+        if not before.size:
+            out.append(
+                f"{what} ({me} hit {victim}), but no /acc/gap message within {period:g} s before it"
+            )
+            continue
+        k = int(before[-1])
+        if ids is not None:  # compare only with the lead it hit
+            at = np.flatnonzero(lead_ns == round(float(t[k]) * 1e9))
+            if not at.size or ids[int(at[0])] != victim:
+                continue
+        allowed = COLLISION_GAP + max(0.0, float(v[k])) * max(0.0, tc - float(t[k]))
+        if not (D[k] <= allowed):
+            out.append(
+                f"{what} ({me} hit {victim}), but the gap is D={_num(D[k])} m at {_at(t[k])}"
+            )
+    return out

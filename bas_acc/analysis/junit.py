@@ -1,9 +1,11 @@
 """JUnit XML reports of headway checks, one testcase per log (written with junitparser).
 
-A passing log is a plain testcase, a violating one carries a ``<failure>``
-whose message is the first violation and whose text lists them all (type
-``headway_violation``; ``iso15622`` or ``min_ttc`` when only a standard asked for
-with ``check --iso15622``/``--min-ttc`` was left, named with where and by how much), and a
+A passing log is a plain testcase, a failing one carries a ``<failure>``
+whose message is the first violation and whose text lists them all, and the
+events that failed it (type ``headway_violation``; ``collision`` when only its
+events fail it, a collision or an end by collision; ``iso15622`` or ``min_ttc`` when
+only a standard asked for with ``check --iso15622``/``--min-ttc`` was left, named with
+where and by how much), and a
 log that could not be read or judged (``UNJUDGED``: truncated, no end event,
 …) carries an ``<error>``, never a pass. CI systems (GitLab,
 Jenkins, GitHub Actions reporters) show these as test results.
@@ -14,12 +16,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from bas_acc.analysis.headway import BadLog, HeadwayCheck
+from bas_acc.analysis.headway import BadLog, EventFailure, HeadwayCheck
 from bas_acc.outputs import write_atomic
 
 __all__ = ["BadLog", "CLASSNAME", "write_junit"]
 
 CLASSNAME = "bas_acc.check"
+
+
+def _events(result: HeadwayCheck) -> tuple[EventFailure, ...]:
+    """The failing events of a check (of every vehicle of a platoon's)."""
+    own = getattr(result, "events", None)
+    if own is not None:
+        return tuple(own)
+    return tuple(e for _, c in getattr(result, "checks", ()) for e in c.events)
 
 
 def write_junit(
@@ -42,14 +52,25 @@ def write_junit(
             err.text = "\n".join(result.unjudged)
             case.result = [err]
         elif not result.passed:
-            kind = "headway_violation" if result.counted else result.departures[0].criterion
+            if result.counted:
+                kind = "headway_violation"
+            elif _events(result):
+                kind = "collision"
+            else:
+                kind = result.departures[0].criterion
             fail = Failure(result.message(), kind)
             fail.text = "\n".join(
-                f"{v.start_s:.3f}-{v.end_s:.3f} s: min h={v.min_h_m:.3f} m"
-                f" (D={v.D_m:.3f} m, v={v.v_mps:.3f} m/s at t={v.t_min_s:.3f} s)"
-                + (" open" if v.open else "")
-                + (" excused" if v.excused else "")
-                for v in result.violations
+                [
+                    *(
+                        f"{v.start_s:.3f}-{v.end_s:.3f} s: min h={v.min_h_m:.3f} m"
+                        f" (D={v.D_m:.3f} m, v={v.v_mps:.3f} m/s at t={v.t_min_s:.3f} s)"
+                        + (" open" if v.open else "")
+                        + (" excused" if v.excused else "")
+                        + (" (from its violation events)" if v.evidence == "event" else "")
+                        for v in result.violations
+                    ),
+                    *(e.text() for e in _events(result)),
+                ]
             )
             if result.departures:
                 fail.text = "\n".join(
