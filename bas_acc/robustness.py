@@ -328,7 +328,7 @@ def _run_stats(cfg: RunConfig, seed: int) -> _SeedStats:
     s = summarize(log)
     min_h = s["min_h_m"] if s["min_h_m"] is not None else math.inf
     z = s["max_abs_z"] if s["max_abs_z"] is not None else math.nan
-    return out.result.reason, min_h, s["violations"]["count"] > 0, z
+    return out.result.reason, min_h, s["verdict"] == "fail", z  # check's rule
 
 
 @dataclass(frozen=True)

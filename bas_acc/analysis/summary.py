@@ -2,7 +2,10 @@
 
 Everything is recomputed from the logged messages (h from D and v), never
 read from a stored summary, so a log from another machine or a killed run is
-judged the same way.
+judged the same way. Its ``verdict`` and ``unjudgeable_reasons`` are those of
+:func:`bas_acc.analysis.headway.check_headway` on the same log, so the run's own
+summary (from the columns it kept), ``inspect`` and ``check`` of its log judge by
+one rule.
 """
 
 from __future__ import annotations
@@ -13,11 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bas_acc.analysis.headway import DEFAULT_TAU_D, violation_runs
+from bas_acc.analysis.headway import DEFAULT_TAU_D, check_headway, violation_runs
 from bas_acc.analysis.judgeable import config_number, run_tau
 from bas_acc.analysis.standards import DEFAULT_TTC_STAR, Iso15622Limits, standards_summary
+from bas_acc.errors import BasAccError
 
-__all__ = ["summarize", "violation_intervals", "traffic_of"]
+__all__ = ["summarize", "verdict", "violation_intervals", "traffic_of"]
 
 G = 9.81  # [m/s²]
 
@@ -74,7 +78,9 @@ def summarize(
     ``tau_d`` defaults to the run's configured time headway, else 1.8 s. The
     standards' measures (TTC, TET/TIT with ``ttc_star`` [s], DRAC, the ISO 15622
     envelope with ``iso15622``, default its commonly cited limits) come from
-    :func:`bas_acc.analysis.standards.standards_summary`.
+    :func:`bas_acc.analysis.standards.standards_summary`. ``verdict`` (``pass``,
+    ``fail``, ``unjudged``) and ``unjudgeable_reasons`` are ``bas-acc check``'s
+    (without its options) with the same τ_d.
     """
     from bas_acc.analysis.platoon_log import platoon_vehicles
 
@@ -82,8 +88,20 @@ def summarize(
         tau_d = run_tau(log, DEFAULT_TAU_D)
     vehicles = platoon_vehicles(log)
     if vehicles:
-        return _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
-    return _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
+        out = _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
+    else:
+        out = _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
+    out.update(verdict(log, tau_d))
+    return out
+
+
+def verdict(log: Any, tau_d: float | None = None) -> dict[str, Any]:
+    """``verdict`` and ``unjudgeable_reasons`` of ``check`` (a log it cannot judge: unjudged)."""
+    try:
+        result = check_headway(log, tau_d)
+    except BasAccError as exc:  # nothing to judge (no gap messages, ...): the one line
+        return {"verdict": "unjudged", "unjudgeable_reasons": [str(exc).splitlines()[0]]}
+    return {"verdict": result.verdict, "unjudgeable_reasons": list(result.unjudged)}
 
 
 def _summarize_one(

@@ -55,6 +55,7 @@ METRIC_COLUMNS: dict[str, str] = {
     "end_reason": "str",
     "truncated": "bool",
     "tau_d_s": "float",
+    "verdict": "str",  # check's: pass, fail or unjudged
 }
 _SKIP = ("topics", "config", "path", "warnings")
 _ONE_RUN = threading.Lock()

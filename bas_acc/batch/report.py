@@ -1,7 +1,9 @@
 """A batch's results summarized per controller and scenario, with two pictures.
 
 Per group: runs, how many finished ``ok``, the violation rate (share of ok runs
-with a headway violation or a collision), the distribution of min h (min, 5th
+that ``check``'s rule fails: a headway violation, a collision or such an event; the
+``verdict`` column, or for older tables without it the violation and collision
+counts), the distribution of min h (min, 5th
 percentile, median), comfort (median max |a|/g, median RMS jerk) and the standards
 (smallest min TTC, median TET, largest DRAC, share of ok runs inside the ISO 15622
 envelope; rows without those columns, from older batches, give None) and the traffic
@@ -66,6 +68,13 @@ _TRAFFIC_MEDIANS = (
 )
 
 
+def _failed(row: dict[str, Any]) -> bool:
+    """Whether a run's row fails: its ``verdict`` (check's rule), else its counts (older rows)."""
+    if row.get("verdict") is not None:
+        return row["verdict"] == "fail"
+    return (row.get("violations_count") or 0) > 0 or bool(row.get("collisions") or 0)
+
+
 def summarize_groups(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One summary dict per (controller, scenario), in order of first appearance."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
@@ -74,9 +83,7 @@ def summarize_groups(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (controller, scenario), members in groups.items():
         ok = [r for r in members if r["status"] == "ok"]
-        unsafe = [
-            r for r in ok if (r.get("violations_count") or 0) > 0 or (r.get("collisions") or 0)
-        ]
+        unsafe = [r for r in ok if _failed(r)]
         min_h = _finite(ok, "min_h_m")
         out.append(
             {

@@ -20,7 +20,6 @@ from typing import Annotated, Any
 import typer
 
 from bas_acc.cli.common import one_line_errors, print_json, untrusted
-from bas_acc.errors import LogError
 
 __all__ = ["inspect_cmd", "check_cmd", "plot_cmd", "export_cmd", "layout_cmd", "LOG_COMMANDS"]
 
@@ -41,27 +40,11 @@ def _read(path: Path) -> Any:
 
 def _note_decimation(log: Any) -> None:
     """A decimated log (``--log-rate``) says so: what is computed from it is at its rate."""
-    from bas_acc.analysis.judgeable import logged_every
+    from bas_acc.analysis.judgeable import decimation_note
 
-    k = logged_every(log.run_config)
-    if k > 1:
-        rate = (log.run_config.get("log_decimation") or {}).get("rate_hz")
-        hz = f"{rate:g} Hz" if isinstance(rate, (int, float)) else "rate unknown"
-        log.warnings.append(
-            f"{log.path.name}: decimated log: per-step topics every {k}th step ({hz}); "
-            "metrics recomputed from it are at that rate (the run's own summary used every step)"
-        )
-
-
-def _verdict(log: Any, tau: float | None) -> dict[str, Any]:
-    """``verdict`` and ``unjudgeable_reasons`` of ``check`` for ``inspect``."""
-    from bas_acc.analysis import check_headway
-
-    try:
-        result = check_headway(log, tau)
-    except LogError as exc:
-        return {"verdict": "unjudged", "unjudgeable_reasons": [str(exc)]}
-    return {"verdict": result.verdict, "unjudgeable_reasons": list(result.unjudged)}
+    note = decimation_note(log)
+    if note is not None:
+        log.warnings.append(note)
 
 
 def _standards_table(summary: dict[str, Any]) -> Any:
@@ -124,8 +107,7 @@ def inspect_cmd(
     check_ttc_star(ttc_star)
     limits = parse_iso_limits(iso_limit)
     log = _read(path)
-    summary = summarize(log, tau_d=tau, ttc_star=ttc_star, iso15622=limits)
-    summary.update(_verdict(log, tau))
+    summary = summarize(log, tau_d=tau, ttc_star=ttc_star, iso15622=limits)  # with the verdict
     summary["path"] = str(path)
     summary["warnings"] = list(log.warnings)
     if as_json:

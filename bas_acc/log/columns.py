@@ -201,7 +201,8 @@ class StepColumns:
         """The :class:`Log` ``read_log`` would give for the fields kept (None once overflowed).
 
         ``topics`` holds only the fields the summary reads; ``metadata`` and
-        ``attachments`` are empty; ``truncated`` and ``verified`` are False.
+        ``attachments`` are empty; ``truncated`` is False and ``verified`` True (the
+        run's own records, no file bytes to check), so the summary's verdict is ``check``'s.
         """
         self.compact()
         if self.overflowed:
@@ -245,5 +246,6 @@ class StepColumns:
             events=list(self.events),
             attachments={},
             truncated=False,
+            verified=True,
             duration_s=last_ns / 1e9,
         )
