@@ -37,6 +37,7 @@ from bas_acc.analysis.judgeable import (
     decimation_note,
     evidence_reasons,
     logged_every,
+    logged_period,
     logged_violations,
     run_tau,
     unjudgeable_reasons,
@@ -403,7 +404,7 @@ def check_headway(
     bad_d = np.isfinite(D) & (D < min_gap) if min_gap is not None else np.zeros_like(bad_h)
     dt = config_number(config, "dt")
     every = logged_every(config)
-    step = dt * every if dt is not None and dt > 0 else sample_period(t)
+    step = logged_period(dt, every, ego_t) if dt is not None and dt > 0 else sample_period(t)
     changes = np.array(
         [float(e["t"]) for e in log.events if e.get("kind") == "lead_changed"], dtype=float
     )
@@ -445,7 +446,7 @@ def check_headway(
         if any(lv.start_s <= x.end_s + _EPS and x.start_s <= lv.end_s + _EPS for x in seen):
             continue  # the data show it (at this τ or a stricter one)
         if tau_d < tau_run:  # a looser τ: the data judge it, where they can
-            if every > 1:
+            if step > (dt or 0.0) + _EPS:  # decimated
                 unjudged.append(
                     f"violation event at t={lv.start_s:.3f} s (tau={tau_run:g} s) between the "
                     f"logged steps of a decimated log: cannot judge it with tau={tau_d:g} s"

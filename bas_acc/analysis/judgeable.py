@@ -29,6 +29,8 @@ __all__ = [
     "COLLISION_GAP",
     "LoggedViolation",
     "logged_violations",
+    "logged_period",
+    "median_step",
     "decimation_note",
     "evidence_reasons",
     "check_tau",
@@ -76,6 +78,26 @@ def decimation_note(log: Any) -> str | None:
         "metrics recomputed from it are at that rate (the run's own summary used every step; "
         "the verdict also counts its events, written at every step)"
     )
+
+
+def logged_period(dt: float, every: int, t: NDArray[np.float64]) -> float:
+    """The period [s] of a log's steps ``t``: ``dt``, or ``dt·every`` when decimated.
+
+    ``dt`` also for a decimated log whose median step is ``dt`` (every step is there:
+    the run's own columns of a decimated run). ``every``: :func:`logged_every`.
+    """
+    median = median_step(t, every)
+    if every > 1 and median is not None and abs(median - dt) <= _EPS * (1.0 + dt):
+        return dt
+    return dt * every
+
+
+def median_step(t: NDArray[np.float64], every: int) -> float | None:
+    """The median step [s] of ``t`` (a decimated log's last one left out); None: no step."""
+    steps = np.diff(t)
+    if every > 1 and steps.size > 1:
+        steps = steps[:-1]  # the last step before the end is written whenever it falls
+    return float(np.median(steps)) if steps.size else None
 
 
 def check_tau(tau: Any, name: str = "tau") -> float:
@@ -152,7 +174,14 @@ def unjudgeable_reasons(
         tol = dt + _EPS
         if ego_t[0] > tol:
             reasons.append(f"/ego/state starts at {_at(ego_t[0])}, not at 0")
-        period = dt * logged_every(config)  # a decimated log (--log-rate): its own period
+        every = logged_every(config)
+        period = logged_period(dt, every, ego_t)
+        median = median_step(ego_t, every)
+        if median is not None and abs(median - period) > _EPS * (1.0 + period):
+            reasons.append(
+                f"/ego/state steps are {median:.6g} s apart (median), neither the configured "
+                f"dt={dt:g} s nor the logged period of every {every} steps"
+            )
         holes = np.flatnonzero(np.diff(ego_t) > 1.5 * period + _EPS)
         if holes.size:
             k = int(holes[0])
@@ -328,9 +357,10 @@ def evidence_reasons(
     dt = config_number(config, "dt")
     every = logged_every(config)
     steps = np.diff(ego_t)
-    period = (
-        dt * every if dt is not None and dt > 0 else (float(np.max(steps)) if steps.size else 0.0)
-    )
+    if dt is not None and dt > 0:
+        period = logged_period(dt, every, ego_t)
+    else:
+        period = float(np.max(steps)) if steps.size else 0.0
     late = [e for e in log.events if e.get("kind") != "end" and float(e["t"]) > last + _EPS]
     if late:
         first = min(late, key=lambda e: e["t"])
@@ -353,7 +383,7 @@ def evidence_reasons(
                     f"{span}, but h={_num(h_run[k])} m > 0 at {_at(t[k])} inside it "
                     f"(tau={tau_run:g} s, {_steps(int(safe.sum()))})"
                 )
-        elif every == 1 and lv.end_s > lv.start_s - _EPS:
+        elif (every == 1 or period == dt) and lv.end_s > lv.start_s - _EPS:
             reasons.append(f"{span}, but no /acc/gap message from it to t={lv.end_s:.3f} s")
     return reasons
 

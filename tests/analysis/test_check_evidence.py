@@ -360,6 +360,13 @@ def test_a_configured_dt_of_10_s_over_a_10_s_hole(cli, tmp_path) -> None:
     assert ("/ego/state steps are 0.1 s apart at t=0.000 s (median 0.1 s), closer than the "
             "configured dt=10 s") in res.stdout  # fmt: skip
     assert "skips from" not in res.stdout  # the hole looks like one step of 10 s
+    # nor does a log_decimation that claims every 200th step hide it: its median step is dt
+    claimed = rewrite(log, tmp_path / "dec.mcap", message=hole, config=lambda c: {
+        **c, "log_decimation": {"rate_hz": 0.05, "every_steps": 200}})  # fmt: skip
+    res = cli("check", claimed)
+    assert res.exit_code == 2, res.output
+    assert "/ego/state skips from t=5.000 s to t=15.000 s (1 holes, logged every 0.1 s)" \
+        in res.stdout  # fmt: skip
 
 
 # -- 2. other disagreements: positions against gaps, events after the last step -------------
