@@ -230,6 +230,30 @@ def test_a_decimated_log_fails_by_its_full_rate_violation_events(cli, brief) -> 
     assert "decimated log: per-step topics every 80th step (0.25 Hz)" in res.stderr
 
 
+def test_a_decimated_log_with_another_tau(cli, brief) -> None:
+    """A stricter τ still counts the run's violation events; a looser one cannot judge them."""
+    log, _ = brief
+    t0 = next(e["t"] for e in raw_events(log) if e["kind"] == "violation")
+    assert cli("check", log, "--tau", "2.5").exit_code == 1
+    res = cli("check", log, "--tau", "1")
+    assert res.exit_code == 2, res.output
+    assert (f"UNJUDGED {log}: violation event at t={t0:.3f} s (tau=1.8 s) between the logged "
+            "steps of a decimated log: cannot judge it with tau=1 s") in res.stdout  # fmt: skip
+
+
+def test_grace_excuses_a_violation_only_its_events_show(cli, brief, tmp_path) -> None:
+    """As in the steps: one that starts at a lead change and clears within the grace time."""
+    log, _ = brief
+    start = next(e for e in raw_events(log) if e["kind"] == "violation")
+    end = next(e for e in raw_events(log) if e["detail"].get("state") == "end")
+    took = end["t"] - start["t"]  # 1.45 s
+    cut_in = _event_at(start["t"], "lead_changed", {"old_id": "lead", "new_id": "lead"})
+    copy = rewrite(log, tmp_path / "cut-in.mcap", events=cut_in)
+    assert cli("check", copy, "--grace", f"{took + 0.1:.2f}").exit_code == 0
+    res = cli("check", copy, "--grace", f"{took - 0.1:.2f}")
+    assert res.exit_code == 1 and f"violation event at t={start['t']:.3f} s" in res.stdout
+
+
 @pytest.mark.parametrize("rate", [None, "0.25", "1"])
 def test_the_run_summary_and_check_agree(cli, tmp_path, rear_end, rear_end_1hz, rate) -> None:
     """The verdict of a run's own summary is check's, for analytic and SUMO runs."""
