@@ -178,9 +178,9 @@ def unjudgeable_reasons(
         period = logged_period(dt, every, ego_t)
         median = median_step(ego_t, every)
         if median is not None and abs(median - period) > _EPS * (1.0 + period):
+            logged = f"dt={dt:g} s" + (f" nor every {every} steps" if every > 1 else "")
             reasons.append(
-                f"/ego/state steps are {median:.6g} s apart (median), neither the configured "
-                f"dt={dt:g} s nor the logged period of every {every} steps"
+                f"/ego/state steps are {median:.6g} s apart (median), not the configured {logged}"
             )
         holes = np.flatnonzero(np.diff(ego_t) > 1.5 * period + _EPS)
         if holes.size:
@@ -270,7 +270,7 @@ class LoggedViolation:
 
     ``start_s``/``end_s`` [s] are its start event and its ``end`` (the first safe step)
     or ``open`` event (the last step, ``open`` true); ``h_m``, ``D_m``, ``v_mps`` are the
-    start event's values (None where it gives none); ``cause`` its ``cause`` (``cut_in``).
+    start event's values (None where it gives none).
     """
 
     start_s: float
@@ -279,7 +279,6 @@ class LoggedViolation:
     h_m: float | None = None
     D_m: float | None = None
     v_mps: float | None = None
-    cause: str | None = None
 
 
 def _real(x: Any) -> float | None:
@@ -298,20 +297,17 @@ def logged_violations(events: list[dict[str, Any]], last_s: float) -> list[Logge
 
     A ``start`` event opens one, the next ``end`` or ``open`` event closes it; an ``end``
     or ``open`` without a start begins ``duration`` before it (not before 0; at it
-    without one); a
-    violation event of another state is a start. One still open at the end of the log
-    lasts to ``last_s`` [s] (the last step).
+    without one); a violation event of another state is a start. One still open at the
+    end of the log lasts to ``last_s`` [s] (the last step).
     """
     out: list[LoggedViolation] = []
     start: dict[str, Any] | None = None
 
     def opened(e: dict[str, Any], end_s: float, is_open: bool) -> LoggedViolation:
         d = _detail(e)
-        cause = d.get("cause")
         return LoggedViolation(
-            float(e["t"]), end_s, is_open, _real(d.get("h")), _real(d.get("D")),
-            _real(d.get("v")), cause if isinstance(cause, str) else None,
-        )  # fmt: skip
+            float(e["t"]), end_s, is_open, _real(d.get("h")), _real(d.get("D")), _real(d.get("v"))
+        )
 
     for e in sorted((e for e in events if e.get("kind") == "violation"), key=lambda e: e["t"]):
         t, state = float(e["t"]), _detail(e).get("state")

@@ -384,6 +384,10 @@ def test_a_configured_dt_of_10_s_over_a_10_s_hole(cli, tmp_path) -> None:
     assert ("/ego/state steps are 0.1 s apart at t=0.000 s (median 0.1 s), closer than the "
             "configured dt=10 s") in res.stdout  # fmt: skip
     assert "skips from" not in res.stdout  # the hole looks like one step of 10 s
+    # a dt of 0.08 s under steps 0.1 s apart: no step closer than dt, none a hole of 1.5 dt
+    res = cli("check", rewrite(log, tmp_path / "dt008.mcap", config=lambda c: {**c, "dt": 0.08}))
+    assert res.exit_code == 2, res.output
+    assert "/ego/state steps are 0.1 s apart (median), not the configured dt=0.08 s" in res.stdout
     # nor does a log_decimation that claims every 200th step hide it: its median step is dt
     claimed = rewrite(log, tmp_path / "dec.mcap", message=hole, config=lambda c: {
         **c, "log_decimation": {"rate_hz": 0.05, "every_steps": 200}})  # fmt: skip
