@@ -42,6 +42,7 @@ __all__ = [
     "FIELDS",
     "MAX_SPEED",
     "MAX_STEPS",
+    "MAX_DT",
     "MAX_SEED",
     "MAX_WORKERS",
 ]
@@ -49,6 +50,7 @@ __all__ = [
 MAX_SPEED = 100.0  # [m/s] 360 km/h: any speed above is a typo, not a road vehicle
 MAX_TAU_D = 60.0  # [s] a time headway longer than a minute is a unit error
 MAX_STEPS = 100_000_000  # duration/dt: about half an hour of loop and 2.5 GB of log at 100 Hz
+MAX_DT = 1.0  # [s] the longest control period
 MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
 MAX_WORKERS = 256  # worker processes on one machine: past this a typo, not a machine
 
@@ -150,7 +152,7 @@ class RunConfig:
         set_(self, "controller", controller)
         set_(self, "v_desired", _number("v_desired", self.v_desired, high=MAX_SPEED, unit=" m/s"))
         set_(self, "tau_d", _number("tau_d", self.tau_d, high=MAX_TAU_D, unit=" s"))
-        set_(self, "dt", _number("dt", self.dt, high=1.0, unit=" s"))
+        set_(self, "dt", _number("dt", self.dt, high=MAX_DT, unit=" s"))
         set_(self, "duration", _number("duration", self.duration))
         if self.duration < self.dt:
             raise ConfigError(

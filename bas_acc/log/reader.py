@@ -16,15 +16,18 @@ turned into arrays, so a string where a number is declared is a
 :class:`LogError` naming the topic and the field. A contract topic (the
 :data:`bas_acc.log.topics.TOPICS` table) must carry that table's fields with
 its types, its ``t`` must match the log time and grow, and one channel serves
-each topic. A truncated file is read up to its last complete record, flagged
-``truncated`` and explained in ``warnings``; a corrupt one raises
-:class:`~bas_acc.log.scan.CorruptLogError`.
+each topic; the per-step topics under a vehicle's namespace (``/f2/acc/gap``) are
+the same table entries, checked alike (:func:`contract_topic`). No message may be
+later than the run's configured duration plus a step. A truncated file is
+read up to its last complete record, flagged ``truncated`` and explained in
+``warnings``; a corrupt one raises :class:`~bas_acc.log.scan.CorruptLogError`.
 """
 
 from __future__ import annotations
 
 import itertools
 import os
+import re
 import stat
 from array import array
 from collections.abc import Iterator, Sequence
@@ -39,6 +42,7 @@ import orjson
 from mcap.records import Attachment, Channel, Header, Metadata, Schema
 from numpy.typing import NDArray
 
+from bas_acc.config import MAX_DT, MAX_STEPS
 from bas_acc.errors import LogError
 from bas_acc.log.columnar import decode_columns
 from bas_acc.log.scan import MCAP_MAGIC, CorruptLogError, MessageBatch, RecordScanner
@@ -52,14 +56,26 @@ from bas_acc.log.topics import (
 )
 from bas_acc.log.wire import ProtoTopic
 
-__all__ = ["Log", "read_log", "check_mcap_file", "MCAP_MAGIC", "CorruptLogError", "STEP_TOPICS"]
+__all__ = [
+    "Log",
+    "read_log",
+    "check_mcap_file",
+    "contract_topic",
+    "MCAP_MAGIC",
+    "CorruptLogError",
+    "STEP_TOPICS",
+]
 
 # contract topics with one message per control step: their t grows strictly
 STEP_TOPICS = frozenset(name for name, topic in TOPICS.items() if topic.per_step)
-# the protobuf topics by schema name: a platoon writes them under /f1, /f2, ...
-_PROTO_SCHEMAS = {t.schema_name: t for t in TOPICS.values() if t.encoding == "protobuf"}
+# a per-step topic under a vehicle's namespace (a platoon's /f1/ego/state, SUMO's /<id>/acc/gap)
+_NAMESPACED = re.compile(
+    "^/.+?(" + "|".join(re.escape(name) for name in sorted(STEP_TOPICS)) + ")$", re.DOTALL
+)
 _T_TOLERANCE_NS = 1000  # [ns] how far a message's t may be from its log time
 _FLUSH = 4096  # messages kept as Python rows before they become arrays
+# [s] the longest run any configuration may ask for, and one step more
+_LONGEST_RUN = MAX_STEPS * MAX_DT + MAX_DT
 
 _NONE = type(None)
 # Python types orjson yields for each JSON Schema type
@@ -124,7 +140,7 @@ class _Columns:
 
     __slots__ = ("label", "topic", "fields", "contract", "rows", "ns", "parts", "_get", "_strings")
 
-    def __init__(self, file: str, topic: str, fields: list[_Field], contract: bool) -> None:
+    def __init__(self, file: str, topic: str, fields: list[_Field], contract: Topic | None) -> None:
         self.label = f"{file}: {topic}"
         self.topic = topic
         self.fields = fields
@@ -232,11 +248,11 @@ class _Columns:
         t = out.get("t")
         if t is None or t.dtype != np.float64:
             out["t"] = ns * 1e-9
-        elif not self.contract:
+        elif self.contract is None:
             missing = np.isnan(t)
             if missing.any():
                 out["t"] = np.where(missing, ns * 1e-9, t)
-        if self.contract:
+        if self.contract is not None:
             self._check_time(out["t"], ns)
         return {"t": out.pop("t"), **out}
 
@@ -250,9 +266,14 @@ class _Columns:
                 "the contract says t is the log time"
             )
         step = np.diff(ns)
-        back = step <= 0 if self.topic in STEP_TOPICS else step < 0
+        back = step <= 0 if self.contract.per_step else step < 0
         if back.any():
             k = int(np.argmax(back))
+            if step[k] == 0:
+                raise LogError(
+                    f"{self.label} has two messages at log time {ns[k] / 1e9:.3f} s (messages "
+                    f"{k + 1} and {k + 2}); a per-step topic has one message per step"
+                )
             raise LogError(
                 f"{self.label} goes back in time: t={ns[k] / 1e9:.3f} s, then "
                 f"t={ns[k + 1] / 1e9:.3f} s (message {k + 2})"
@@ -265,7 +286,7 @@ class _ProtoColumns(_Columns):
     __slots__ = ("proto",)
 
     def __init__(
-        self, file: str, topic: str, fields: list[_Field], proto: ProtoTopic, contract: bool
+        self, file: str, topic: str, fields: list[_Field], proto: ProtoTopic, contract: Topic
     ) -> None:
         super().__init__(file, topic, fields, contract)
         self.proto = proto
@@ -304,16 +325,21 @@ class _ProtoColumns(_Columns):
 class _Count:
     """Counts the messages of a channel that is not decoded (``/scene``, other encodings)."""
 
-    __slots__ = ("n",)
+    __slots__ = ("n", "last")
 
     def __init__(self) -> None:
         self.n = 0
+        self.last = 0  # [ns] the largest log time
 
     def add(self, data: bytes, log_time: int) -> None:
         self.n += 1
+        if log_time > self.last:
+            self.last = log_time
 
     def extend(self, bodies: list[Any], log_times: NDArray[np.int64]) -> None:
         self.n += len(log_times)
+        if len(log_times):
+            self.last = max(self.last, int(log_times.max()))
 
     def __len__(self) -> int:
         return self.n
@@ -344,14 +370,23 @@ def _schema_fields(topic: str, schema: Schema | None) -> list[_Field] | None:
     return fields
 
 
-def _contract_fields(
-    path: Path, channel: Channel, schema: Schema | None, topic: Topic | None = None
-) -> list[_Field]:
-    """The fields of a contract topic's channel: the contract's, checked against its schema.
+def contract_topic(name: str) -> Topic | None:
+    """The :data:`~bas_acc.log.topics.TOPICS` entry a channel named ``name`` carries, or None.
 
-    ``topic``: the contract topic it carries (default: the one of its name).
+    A contract topic's own name, or a per-step topic under a vehicle's namespace
+    (``/f2/acc/gap`` is ``/acc/gap``): both are read and checked alike.
     """
-    topic = TOPICS[channel.topic] if topic is None else topic
+    topic = TOPICS.get(name)
+    if topic is None:
+        m = _NAMESPACED.match(name)
+        topic = TOPICS[m[1]] if m else None
+    return topic
+
+
+def _contract_fields(
+    path: Path, channel: Channel, schema: Schema | None, topic: Topic
+) -> list[_Field]:
+    """The fields of a channel carrying contract topic ``topic``, checked against its schema."""
     allowed = ("protobuf", "json") if topic.per_step else ("json",)
     if channel.message_encoding not in allowed:
         raise LogError(
@@ -390,25 +425,15 @@ def _contract_fields(
 
 
 def _proto_columns(
-    path: Path,
-    channel: Channel,
-    schema: Schema | None,
-    fields: list[_Field],
-    topic: Topic | None = None,
-    contract: bool = True,
+    path: Path, channel: Channel, schema: Schema | None, fields: list[_Field], topic: Topic
 ) -> _ProtoColumns:
-    """The sink of a protobuf channel carrying a contract topic, its schema checked.
-
-    ``topic``: that contract topic (default: the one of the channel's name);
-    ``contract``: whether its times are checked (a namespaced copy's are not, as JSON's).
-    """
+    """The sink of a protobuf channel carrying contract topic ``topic``, its schema checked."""
     label = f"{path.name}: {channel.topic}"
     if schema is None or schema.encoding != "protobuf":
         got = "no schema" if schema is None else f"a {schema.encoding!r} schema"
         raise LogError(f"{label} is protobuf with {got}; the contract says a protobuf schema")
-    topic = TOPICS[channel.topic] if topic is None else topic
     proto = ProtoTopic(label, topic, schema.name, schema.data)
-    return _ProtoColumns(path.name, channel.topic, fields, proto, contract)
+    return _ProtoColumns(path.name, channel.topic, fields, proto, topic)
 
 
 def _fields_from_message(data: bytes) -> list[_Field]:
@@ -457,6 +482,7 @@ class _Reading:
         self.sinks: dict[int, _Columns | _Count] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.attachments: dict[str, bytes] = {}
+        self.late: dict[int, int] = {}  # channel id -> largest log time beyond 2**63 ns
 
     def schema(self, record: Schema) -> None:
         old = self.schemas.get(record.id)
@@ -493,27 +519,20 @@ class _Reading:
         self.channels[record.id] = record
         self.by_topic[record.topic] = record.id
         schema = self.schemas.get(record.schema_id)
-        if record.topic in TOPICS:
-            fields = _contract_fields(self.path, record, schema)
-            if record.message_encoding == "protobuf":
-                self.sinks[record.id] = _proto_columns(self.path, record, schema, fields)
-            else:
-                self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, True)
-        elif (
-            record.message_encoding == "protobuf"
-            and schema is not None
-            and (schema.name in _PROTO_SCHEMAS and schema.encoding == "protobuf")
-        ):  # a per-step topic under a platoon vehicle's namespace: /f1/ego/state, ...
-            topic = _PROTO_SCHEMAS[schema.name]
+        topic = contract_topic(record.topic)
+        if topic is not None:  # top level or under a vehicle's namespace: the same checks
             fields = _contract_fields(self.path, record, schema, topic)
-            sink = _proto_columns(self.path, record, schema, fields, topic, contract=False)
+            if record.message_encoding == "protobuf":
+                sink = _proto_columns(self.path, record, schema, fields, topic)
+            else:
+                sink = _Columns(self.path.name, record.topic, fields, topic)
             self.sinks[record.id] = sink
         elif record.message_encoding != "json":
             self.sinks[record.id] = _Count()
         else:
             fields = _schema_fields(record.topic, schema)
             if fields is not None:
-                self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, False)
+                self.sinks[record.id] = _Columns(self.path.name, record.topic, fields, None)
 
     def first_message(self, cid: int, data: bytes) -> _Columns | _Count:
         """The sink of a schemaless JSON channel, typed from its first message."""
@@ -526,7 +545,7 @@ class _Reading:
             raise LogError(
                 f"{self.path.name}: {channel.topic} message is not a JSON object ({exc})"
             ) from None
-        sink = self.sinks[cid] = _Columns(self.path.name, channel.topic, fields, False)
+        sink = self.sinks[cid] = _Columns(self.path.name, channel.topic, fields, None)
         return sink
 
     def bad_message(self, cid: int, data: bytes, log_time: int, exc: Exception) -> LogError:
@@ -663,7 +682,7 @@ def _decode(reading: _Reading, batches: list[MessageBatch]) -> None:
             elif not decode and type(sink) is _Columns:  # /traffic: lists, message by message
                 _extend_messages(sink, data, starts[pick], ends[pick], logs[pick])
             elif not decode:
-                sink.n += len(pick)
+                sink.extend([], logs[pick])
             elif columns is not None:
                 sink.extend_columns(columns[cid], logs[pick])
             else:
@@ -751,17 +770,71 @@ def _read_records(path: Path, reading: _Reading, records: Iterator[Any]) -> bool
             except (orjson.JSONDecodeError, KeyError, TypeError, AttributeError) as exc:
                 raise reading.bad_message(cid, data, log_time, exc) from None
             except OverflowError:  # MCAP log times are unsigned; ours are int64 nanoseconds
-                topic = reading.channels[cid].topic
-                raise LogError(
-                    f"{path.name}: {topic} message has log time {log_time} ns, beyond 2**63 ns"
-                ) from None
+                reading.late[cid] = max(reading.late.get(cid, 0), log_time)  # refused in _assemble
             continue
         header |= _take_record(path, reading, item)
     return header
 
 
+def _run_bound(reading: _Reading) -> tuple[float, float] | None:
+    """The ``run`` metadata's ``(duration, dt)`` [s] if both are finite numbers > 0, else None."""
+    run = reading.metadata.get(RUN_METADATA)
+    try:
+        config = orjson.loads(run["config"]) if run is not None else None
+    except (KeyError, orjson.JSONDecodeError):
+        return None  # the configuration's own checks word what is wrong with it
+    if not isinstance(config, dict):
+        return None
+    duration, dt = config.get("duration"), config.get("dt")
+    if not all(type(x) in (int, float) and 0 < x < float("inf") for x in (duration, dt)):
+        return None
+    return float(duration), float(dt)
+
+
+def _check_log_times(reading: _Reading) -> None:
+    """Refuse a message at a log time no run could have written: one :class:`LogError`.
+
+    A run's steps end at ``round(duration / dt) * dt``, within half a step of its
+    configured duration, so nothing it writes is later than duration + dt; without
+    a usable configuration (a foreign log) the bound is the longest run any
+    configuration may ask for (:data:`~bas_acc.config.MAX_STEPS` steps of at most
+    :data:`~bas_acc.config.MAX_DT`), one step more.
+    """
+    config = _run_bound(reading)
+    bound_s = _LONGEST_RUN if config is None else min(sum(config), _LONGEST_RUN)
+    bound = round(bound_s * 1e9) + _T_TOLERANCE_NS
+    late = [(ns, reading.channels[cid].topic) for cid, ns in reading.late.items()]
+    for cid, sink in reading.sinks.items():
+        if isinstance(sink, _Count):
+            last = sink.last
+        elif len(sink.ns):
+            last = int(np.frombuffer(sink.ns, dtype=np.int64).max())
+        else:
+            continue
+        if last > bound:
+            late.append((last, reading.channels[cid].topic))
+    if not late:
+        return
+    log_time, topic = max(late)
+    at = (
+        f"{reading.path.name}: {topic} has a message at log time {log_time} ns "
+        f"({log_time / 1e9:.3f} s)"
+    )
+    if bound_s < _LONGEST_RUN:
+        duration, dt = config
+        raise LogError(
+            f"{at}, after the end of its run (the run metadata configures duration={duration:g} "
+            f"s at dt={dt:g} s: no step is later than {bound_s:.3f} s)"
+        )
+    raise LogError(
+        f"{at}, beyond {_LONGEST_RUN:.0f} s: no bas_acc run is that long "
+        f"({MAX_STEPS:.0e} steps of at most {MAX_DT:g} s)"
+    )
+
+
 def _assemble(reading: _Reading, scanner: RecordScanner) -> Log:
     path = reading.path
+    _check_log_times(reading)
     topics: dict[str, dict[str, NDArray[Any]]] = {}
     counts: dict[str, int] = dict.fromkeys((*TOPICS, SCENE_TOPIC), 0)
     for cid, channel in reading.channels.items():
