@@ -7,8 +7,12 @@ objects. It checks everything the format lets it check: that every record's
 fields fit its declared length, the chunk CRCs (over the decompressed records),
 the attachment CRCs, the data-section CRC in ``DataEnd`` (every byte from the
 magic to ``DataEnd``: header, metadata, chunk headers, message indexes), the
-summary CRC in the footer, the closing magic, and the summary's statistics and
-chunk index against what the data section held.
+summary CRC in the footer, the closing magic, and that the records which
+describe others agree with them: each chunk header's log times and the message
+indexes after it with the chunk's messages, and the summary's statistics
+(counts per channel, log times), chunk index (offsets, lengths, log times,
+sizes, message indexes), metadata and attachment indexes with the data section
+(what an indexed reader such as mcap's or Foxglove's reads instead of the data).
 
 A file that **ends early** is *truncated*: its writer was killed, so the file
 stops after a complete record or inside its last one (a record header cut
@@ -18,7 +22,9 @@ and it does not end with the closing magic. Reading stops at the last complete
 record and :attr:`RecordScanner.truncated` says where and why.
 
 Everything else is *corruption* and raises :class:`CorruptLogError` with the
-byte offset and, for a chunk, the log-time range it held: a CRC mismatch, a
+byte offset and, for a chunk, the log-time range it held: a CRC mismatch,
+records that disagree (the byte range of the one that says otherwise; raised
+after the CRCs are checked, so damage is reported as damage), a
 record whose fields do not fit it, a record that runs past the end of the file
 although its fields end inside it (a damaged length), a damaged record in a
 file that ends with the closing magic (a complete file has no excuse), and
@@ -34,7 +40,7 @@ import zlib
 from collections.abc import Callable, Iterator
 from io import BytesIO
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
@@ -128,6 +134,23 @@ class CorruptLogError(LogError):
     def __init__(self, message: str, offset: int) -> None:
         super().__init__(message)
         self.offset = offset  # [bytes] where the damaged record starts
+
+
+# a message index record after a chunk: its offset, its size, its channel id, its entries
+_Index = tuple[int, int, int, bytes]
+
+
+class _ChunkFacts(NamedTuple):
+    """What the data section says about one chunk, for the summary's chunk index."""
+
+    size: int  # [bytes] the chunk record, opcode and length included
+    first: int  # [ns] its messages' first log time (0 without messages)
+    last: int  # [ns] their last log time
+    compression: str
+    compressed_size: int
+    uncompressed_size: int
+    index_offsets: dict[int, int]  # channel id -> offset of its message index record
+    index_size: int  # [bytes] the message index records after the chunk
 
 
 class MessageBatch:
@@ -276,6 +299,59 @@ def _why(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+_OPCODES = {
+    ChunkIndex: Opcode.CHUNK_INDEX,
+    MetadataIndex: Opcode.METADATA_INDEX,
+    AttachmentIndex: Opcode.ATTACHMENT_INDEX,
+    Statistics: Opcode.STATISTICS,
+}
+
+
+def _target(index: Any) -> int:
+    """The offset of the record a summary index points at."""
+    return index.chunk_start_offset if type(index) is ChunkIndex else index.offset
+
+
+def _index_mismatch(
+    offsets: NDArray[np.int64], heads: NDArray[Any], indexes: list[_Index], complete: bool
+) -> str | None:
+    """How a chunk's message indexes disagree with its messages (at ``offsets``); None if not.
+
+    Each entry must point at the start of a message of its record's channel, with
+    that message's log time, no message twice; ``complete``: every message listed.
+    """
+    pairs = np.frombuffer(b"".join(index[3] for index in indexes), dtype="<u8").reshape(-1, 2)
+    per = [len(index[3]) // 16 for index in indexes]
+    cids = np.repeat(np.array([index[2] for index in indexes], dtype=np.uint16), per)
+    order = np.argsort(pairs[:, 1], kind="stable")
+    where, logs, cids = pairs[order, 1], pairs[order, 0], cids[order]
+    n = len(offsets)
+    starts = offsets.astype(np.uint64)
+    if complete and len(where) != n:
+        return f"they list {len(where)} messages, the chunk holds {n}"
+    if len(where) == n and (where == starts).all():  # the usual case: every message, once
+        if (heads["cid"] == cids).all() and (heads["log"] == logs).all():
+            return None
+    if (np.diff(where) == 0).any():
+        k = int(np.argmax(np.diff(where) == 0))
+        return f"two entries point at chunk byte {int(where[k])}"
+    at = np.minimum(np.searchsorted(starts, where), max(n - 1, 0))
+    found = starts[at] == where if n else np.zeros(len(where), dtype=bool)
+    if not found.all():
+        k = int(np.argmin(found))
+        return f"an entry points at chunk byte {int(where[k])}, where no message starts"
+    bad = (heads["cid"][at] != cids) | (heads["log"][at] != logs)
+    if bad.any():
+        k = int(np.argmax(bad))
+        m = int(at[k])
+        return (
+            f"the entry for chunk byte {int(where[k])} says channel {int(cids[k])} at log time "
+            f"{_s(int(logs[k]))} s, the message there is on channel {int(heads['cid'][m])} at "
+            f"{_s(int(heads['log'][m]))} s"
+        )
+    return None
+
+
 class RecordScanner:
     """One pass over the records of the MCAP file ``path`` (see the module docstring).
 
@@ -292,8 +368,20 @@ class RecordScanner:
         self.full_messages = full_messages  # messages as (cid, log time, data, sequence, publish)
         self.batches = batches  # a chunk's messages as MessageBatch objects, not tuples
         # chunks whose messages wait to be checked together: (data, offset, chunk, verified,
-        # the entries of the message indexes after it)
-        self._pending: list[tuple[bytes, int, Chunk, bool, list[bytes]]] = []
+        # the message indexes after it, the chunk record's size)
+        self._pending: list[tuple[bytes, int, Chunk, bool, list[_Index], int]] = []
+        # tuple mode: the last chunk (offset, size, chunk, data, message offsets) and its indexes
+        self._open: tuple[int, int, Chunk, bytes, list[int]] | None = None
+        self._open_indexes: list[_Index] = []
+        # what the data section holds, for the summary (see _check_summary)
+        self._channel_counts: dict[int, int] = {}
+        self._topics: dict[int, str] = {}  # channel id -> topic, for the errors
+        self._schema_ids: set[int] = set()
+        self._channel_ids: set[int] = set()
+        self._metadata: list[tuple[int, int, str]] = []  # offset, size, name
+        self._attachments: list[tuple[int, int, int, int, int, str, str]] = []
+        self._chunk_facts: dict[int, _ChunkFacts] = {}
+        self._disagreements: list[CorruptLogError] = []  # raised once the CRCs are checked
         self.truncated = False
         self.truncation = ""
         self.complete = False
@@ -301,6 +389,7 @@ class RecordScanner:
         self.messages = 0
         self.chunks = 0
         self.last_ns = 0  # largest message log time read [ns]
+        self.first_ns: int | None = None  # smallest message log time read [ns]
         self._chunk_offsets: list[int] = []
         self._unverified: list[tuple[int, str]] = []  # anomalies no CRC has covered yet
         self._summary_ranges: dict[int, tuple[int, int]] | None = None
@@ -375,6 +464,125 @@ class RecordScanner:
             offset, what = self._unverified[0]
             raise self._corrupt(offset, f"{what}, and no CRC covers it")
 
+    def _defined(self, record: Any) -> None:
+        """Note a schema or channel record of the data section (the statistics count them)."""
+        kind = type(record)
+        if kind is Channel:
+            self._channel_ids.add(record.id)
+            self._topics.setdefault(record.id, record.topic)
+        elif kind is Schema:
+            self._schema_ids.add(record.id)
+
+    def _disagree(self, offset: int, where: str, what: str) -> None:
+        """Note records that disagree with the data: raised once the CRCs are checked.
+
+        Damaged bytes are reported as damage first (a CRC mismatch), and the
+        disagreement at the lowest offset is raised whichever path found it first.
+        """
+        message = f"{self.path.name}: corrupt {where}: {what}"
+        self._disagreements.append(CorruptLogError(message, offset))
+
+    def _raise_disagreement(self) -> None:
+        if self._disagreements:
+            raise min(self._disagreements, key=lambda e: e.offset)
+
+    def _close_open(self) -> None:
+        """Check the chunk the tuple path walked last against its message indexes."""
+        if self._open is not None:
+            off, size, chunk, data, starts = self._open
+            self._open = None
+            self._close_chunk(off, size, chunk, data, starts, self._open_indexes)
+
+    def _close_chunk(
+        self,
+        off: int,
+        size: int,
+        chunk: Chunk,
+        data: bytes,
+        starts: list[int],
+        indexes: list[_Index],
+    ) -> None:
+        """Check a walked chunk's header and message indexes against its messages; note it."""
+        offsets = np.array(starts, dtype=np.int64)
+        heads = _heads(data, offsets) if len(offsets) else np.zeros(0, dtype=_MSG_RECORD)
+        logs, cids = heads["log"], heads["cid"]
+        first, last = (int(logs.min()), int(logs.max())) if len(logs) else (0, 0)
+        self._count(cids, first)
+        said = (chunk.message_start_time, chunk.message_end_time)
+        if said != (first, last):
+            self._disagree(
+                off,
+                f"chunk record at bytes {off}..{off + size}",
+                f"its header says log time {_s(said[0])}..{_s(said[1])} s, its {len(logs)} "
+                f"messages are at {_s(first)}..{_s(last)} s",
+            )
+        index_offsets: dict[int, int] = {}
+        problem = None
+        for index_off, _, cid, _ in indexes:
+            if cid in index_offsets and problem is None:
+                problem = f"two of them are for channel {cid}"
+            index_offsets.setdefault(cid, index_off)
+        if indexes and problem is None:
+            # a cut file's last chunk may have lost some of its indexes: those read must agree
+            complete = not (self.truncated and off == self._chunk_offsets[-1])
+            problem = _index_mismatch(offsets, heads, indexes, complete)
+        if problem is not None:
+            a, b = indexes[0][0], indexes[-1][0] + indexes[-1][1]
+            where = f"message_index records at bytes {a}..{b} (after the chunk at byte {off})"
+            self._disagree(a, where, problem)
+        self._chunk_facts[off] = _ChunkFacts(
+            size, first, last, chunk.compression, len(chunk.data), chunk.uncompressed_size,
+            index_offsets, sum(index[1] for index in indexes),
+        )  # fmt: skip
+
+    def _agree(
+        self,
+        pending: list[Any],
+        indexes: list[_Index],
+        logs: NDArray[np.uint64],
+        order: NDArray[np.intp],
+        heads: NDArray[Any],
+        firsts: NDArray[np.intp],
+    ) -> bool:
+        """Whether chunks whose indexes tile them agree with them; if so, note them.
+
+        ``logs[k]`` and ``indexes`` (in ``order``) are what the indexes say of the
+        message ``heads[k]``; ``firsts`` where each chunk's messages begin. On False
+        the chunks are walked one by one, which words what disagrees.
+        """
+        per = np.array([len(index[3]) // 16 for index in indexes], dtype=np.int64)
+        cids = np.repeat(np.array([index[2] for index in indexes], dtype=np.uint16), per)[order]
+        log = heads["log"]
+        if not ((cids == heads["cid"]).all() and (logs == log).all()):
+            return False
+        lows = np.minimum.reduceat(log, firsts)
+        highs = np.maximum.reduceat(log, firsts)
+        facts = []
+        for p, low, high in zip(pending, lows.tolist(), highs.tolist(), strict=True):
+            _, off, chunk, _, chunk_indexes, size = p
+            if (chunk.message_start_time, chunk.message_end_time) != (low, high):
+                return False
+            index_offsets = {index[2]: index[0] for index in chunk_indexes}
+            if len(index_offsets) != len(chunk_indexes):
+                return False
+            facts.append((off, _ChunkFacts(
+                size, low, high, chunk.compression, len(chunk.data), chunk.uncompressed_size,
+                index_offsets, sum(index[1] for index in chunk_indexes),
+            )))  # fmt: skip
+        self._chunk_facts.update(facts)
+        self._count(heads["cid"], int(lows.min()))
+        return True
+
+    def _count(self, cids: NDArray[np.uint16], first: int) -> None:
+        """Add messages on channels ``cids``, the first at log time ``first``, to the totals."""
+        if not len(cids):
+            return
+        counts = np.bincount(cids)
+        held = self._channel_counts
+        for cid in np.flatnonzero(counts).tolist():
+            held[cid] = held.get(cid, 0) + int(counts[cid])
+        self.first_ns = first if self.first_ns is None else min(self.first_ns, first)
+
     # -- the walk ------------------------------------------------------------------------------
 
     def __iter__(self) -> Iterator[Any]:
@@ -386,6 +594,8 @@ class RecordScanner:
             try:
                 yield from self._walk(f)
                 yield from self._settle()
+                self._close_open()
+                self._raise_disagreement()
             except OSError as exc:
                 raise LogError(f"{self.path}: cannot read ({exc.strerror or exc})") from None
 
@@ -403,8 +613,7 @@ class RecordScanner:
         off = 8
         in_data = True
         summary_start = 0
-        statistics: Statistics | None = None
-        indexed: list[int] = []
+        summary: list[tuple[int, int, Any]] = []  # (offset, size, record) of the summary
         while True:
             left = size - off
             if left < 9:
@@ -429,8 +638,10 @@ class RecordScanner:
                 self._cut(f"the file ends inside the record at byte {off}", in_data)
                 return
             if in_data:
-                if self._pending and op != Opcode.CHUNK and op != _MESSAGE_INDEX:
-                    yield from self._settle()  # what was before this record comes first
+                if op != _MESSAGE_INDEX:
+                    if self._pending and op != Opcode.CHUNK:
+                        yield from self._settle()  # what was before this record comes first
+                    self._close_open()
                 if op == Opcode.DATA_END:
                     self._data_end(body, off, crc)
                     in_data = False
@@ -442,17 +653,14 @@ class RecordScanner:
             elif op == Opcode.FOOTER:
                 summary_crc = zlib.crc32(body[:16], zlib.crc32(head, crc))
                 self._footer(f, body, off, summary_start, summary_crc)
-                self._check_summary(statistics, indexed)
+                self._check_summary(summary)
                 self.complete = not self.truncated
                 return
             else:
                 crc = zlib.crc32(body, zlib.crc32(head, crc))
                 if op in _SUMMARY_OPS:
                     record, _ = self._record(op, body, off)
-                    if op == Opcode.STATISTICS:
-                        statistics = record
-                    elif op == Opcode.CHUNK_INDEX:
-                        indexed.append(record.chunk_start_offset)
+                    summary.append((off, 9 + length, record))
                 elif op in _PARSERS or op in (Opcode.MESSAGE, Opcode.MESSAGE_INDEX):
                     raise self._corrupt(off, "a data record after the data end", op)
                 else:
@@ -494,12 +702,13 @@ class RecordScanner:
                 off + 9 + used, f"{len(body) - used} bytes after the data_end record"
             )
         self._raise_unverified()
+        self._raise_disagreement()
 
     def _data_record(self, op: int, body: bytes, off: int) -> Iterator[Any]:
         if op == Opcode.CHUNK:
             self.chunks += 1
             self._chunk_offsets.append(off)
-            yield from self._chunk(body, off)
+            yield from self._chunk(body, off, 9 + len(body))
         elif op == Opcode.MESSAGE_INDEX:
             # channel id, then a length-prefixed array of (log time, offset) pairs
             n = struct.unpack_from("<I", body, 2)[0] if len(body) >= 6 else -1
@@ -507,14 +716,22 @@ class RecordScanner:
                 raise self._corrupt(off, "its entries do not fit its length", op)
             if 6 + n != len(body):
                 self._unverifiable(off, f"{len(body) - 6 - n} bytes after the message index")
-            if self._pending:  # a hint for the chunk before it (see _settle)
-                self._pending[-1][4].append(body[6 : 6 + n])
+            index = (off, 9 + len(body), struct.unpack_from("<H", body)[0], body[6 : 6 + n])
+            if self._pending:  # for the chunk before it (see _settle)
+                self._pending[-1][4].append(index)
+            elif self._open is not None:
+                self._open_indexes.append(index)
+            else:
+                self._disagree(off, f"message_index record at bytes {off}..{off + 9 + len(body)}",
+                               "it follows no chunk")  # fmt: skip
         elif op == Opcode.MESSAGE:
             if len(body) < _MSG_HEAD:
                 raise self._corrupt(off, f"a message of {len(body)} bytes", op)
             cid, seq, log_time, pub = _MSG.unpack_from(body)
             self.messages += 1
             self.last_ns = max(self.last_ns, log_time)
+            self._channel_counts[cid] = self._channel_counts.get(cid, 0) + 1
+            self.first_ns = log_time if self.first_ns is None else min(self.first_ns, log_time)
             if self.full_messages:
                 yield (cid, log_time, body[_MSG_HEAD:], seq, pub)
             else:
@@ -530,12 +747,19 @@ class RecordScanner:
                 (recorded,) = struct.unpack_from("<I", body, used - 4)
                 if recorded and zlib.crc32(body[: used - 4]) != recorded:
                     raise self._corrupt(off, "attachment CRC mismatch", op)
+                self._attachments.append(
+                    (off, 9 + len(body), record.log_time, record.create_time, len(record.data),
+                     record.name, record.media_type)
+                )  # fmt: skip
+            elif op == Opcode.METADATA:
+                self._metadata.append((off, 9 + len(body), record.name))
+            self._defined(record)
             if op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
                 yield record
         else:
             self._unverifiable(off, f"an {_name(op)} record")
 
-    def _chunk(self, body: bytes, off: int) -> Iterator[Any]:
+    def _chunk(self, body: bytes, off: int, size: int) -> Iterator[Any]:
         chunk, _ = self._record(Opcode.CHUNK, body, off)
 
         def bad(what: str) -> CorruptLogError:
@@ -554,13 +778,14 @@ class RecordScanner:
                 )
         verified = chunk.uncompressed_crc != 0
         if self.batches:
-            yield from self._chunk_batches(data, off, chunk, verified)
+            yield from self._chunk_batches(data, off, chunk, verified, size)
             return
         pos, n = 0, len(data)
         unpack_head, unpack_msg = _HEAD.unpack_from, _MSG.unpack_from
         last = self.last_ns
         count = 0
         full = self.full_messages
+        starts: list[int] = []  # where each message starts, for the indexes and the summary
         try:
             while pos < n:
                 if pos + 9 > n:
@@ -576,6 +801,7 @@ class RecordScanner:
                     if log_time > last:
                         last = log_time
                     count += 1
+                    starts.append(pos)
                     if full:
                         yield (cid, log_time, data[pos + 31 : end], seq, pub)
                     else:
@@ -589,6 +815,7 @@ class RecordScanner:
                         ) from None
                     if used != length and not verified:
                         raise bad(f"{length - used} bytes after a {_name(op)} record, no CRC")
+                    self._defined(record)
                     yield record
                 elif not verified:
                     raise bad(f"an {_name(op)} record inside it, and no CRC covers it")
@@ -596,8 +823,12 @@ class RecordScanner:
         finally:
             self.messages += count
             self.last_ns = last
+        self._open = (off, size, chunk, data, starts)
+        self._open_indexes = []
 
-    def _chunk_batches(self, data: bytes, off: int, chunk: Chunk, verified: bool) -> Iterator[Any]:
+    def _chunk_batches(
+        self, data: bytes, off: int, chunk: Chunk, verified: bool, size: int
+    ) -> Iterator[Any]:
         """A chunk's messages as :class:`MessageBatch` objects, later (see :meth:`_settle`).
 
         The chunk waits in ``_pending`` while the message indexes after it are
@@ -605,7 +836,7 @@ class RecordScanner:
         """
         if len(self._pending) >= _CHUNKS_TOGETHER:
             yield from self._settle()
-        self._pending.append((data, off, chunk, verified, []))
+        self._pending.append((data, off, chunk, verified, [], size))
 
     def _settle(self) -> Iterator[Any]:
         """The messages of the pending chunks: one batch if the indexes say where they are.
@@ -625,21 +856,23 @@ class RecordScanner:
         data = b"".join(p[0] for p in pending) if len(pending) > 1 else pending[0][0]
         sizes = np.array([len(p[0]) for p in pending], dtype=np.int64)
         bases = np.cumsum(sizes) - sizes
-        joined = [b"".join(p[4]) for p in pending]
-        counts = np.array([len(j) // 16 for j in joined], dtype=np.int64)
-        entries = np.frombuffer(b"".join(joined), dtype="<u8")[1::2]
+        indexes = [index for p in pending for index in p[4]]
+        pairs = np.frombuffer(b"".join(index[3] for index in indexes), dtype="<u8").reshape(-1, 2)
+        entries = pairs[:, 1]  # each message's offset in its chunk, then its log time
+        counts = np.array([sum(len(i[3]) for i in p[4]) // 16 for p in pending], dtype=np.int64)
         local = np.repeat(sizes, counts)
         n = len(data)
         if len(entries) and (entries < local.astype(np.uint64)).all():
-            offsets = np.sort(entries.astype(np.int64) + np.repeat(bases, counts))
+            placed = entries.astype(np.int64) + np.repeat(bases, counts)
+            order = np.argsort(placed, kind="stable")
+            offsets = placed[order]
             if offsets[-1] <= n - _MSG_RECORD.itemsize:
                 heads = _heads(data, offsets)
+                firsts = np.searchsorted(offsets, bases)
                 if (
                     _chained(offsets, heads, n)
-                    and (
-                        offsets[np.minimum(np.searchsorted(offsets, bases), len(offsets) - 1)]
-                        == bases
-                    ).all()
+                    and (offsets[np.minimum(firsts, len(offsets) - 1)] == bases).all()
+                    and self._agree(pending, indexes, pairs[order, 0], order, heads, firsts)
                 ):
                     yield self._batch(data, offsets, heads, whole=True)
                     return
@@ -648,10 +881,18 @@ class RecordScanner:
             yield from self._settle_chunks(pending[:half])
             yield from self._settle_chunks(pending[half:])
             return
-        chunk_data, off, chunk, verified, _ = pending[0]
-        yield from self._walk_chunk(chunk_data, off, chunk, verified)
+        chunk_data, off, chunk, verified, indexes, size = pending[0]
+        yield from self._walk_chunk(chunk_data, off, chunk, verified, indexes, size)
 
-    def _walk_chunk(self, data: bytes, off: int, chunk: Chunk, verified: bool) -> Iterator[Any]:
+    def _walk_chunk(
+        self,
+        data: bytes,
+        off: int,
+        chunk: Chunk,
+        verified: bool,
+        indexes: list[_Index],
+        size: int,
+    ) -> Iterator[Any]:
         """Walk a chunk record by record (the checks of the tuple path), yielding batches."""
 
         def bad(what: str) -> CorruptLogError:
@@ -663,6 +904,7 @@ class RecordScanner:
         n = len(data)
         pos = 0
         starts: list[int] = []
+        every: list[int] = []  # every message's offset, for the indexes and the summary
         unpack_head = _HEAD.unpack_from
         while pos < n:
             if pos + 9 > n:
@@ -675,6 +917,7 @@ class RecordScanner:
                 if length < _MSG_HEAD:
                     raise bad(f"a message of {length} bytes at chunk byte {pos}")
                 starts.append(pos)
+                every.append(pos)
             elif op == Opcode.SCHEMA or op == Opcode.CHANNEL:
                 try:
                     record, used = _parse(op, data[pos + 9 : end])
@@ -682,6 +925,7 @@ class RecordScanner:
                     raise bad(f"a {_name(op)} record that does not parse ({_why(exc)})") from None
                 if used != length and not verified:
                     raise bad(f"{length - used} bytes after a {_name(op)} record, no CRC")
+                self._defined(record)
                 if starts:
                     yield self._batch(data, np.array(starts, dtype=np.int64))
                     starts = []
@@ -691,6 +935,7 @@ class RecordScanner:
             pos = end
         if starts:
             yield self._batch(data, np.array(starts, dtype=np.int64))
+        self._close_chunk(off, size, chunk, data, every, indexes)
 
     def _batch(
         self,
@@ -760,23 +1005,121 @@ class RecordScanner:
             self._verified(summary_start, off)
         self._raise_unverified()
 
-    def _check_summary(self, statistics: Statistics | None, indexed: list[int]) -> None:
-        """The summary's counts and chunk index against what the data section held."""
-        if statistics is not None and (
-            statistics.message_count != self.messages or statistics.chunk_count != self.chunks
+    def _check_summary(self, summary: list[tuple[int, int, Any]]) -> None:
+        """The summary's statistics and indexes against what the data section held.
+
+        What an indexed reader (mcap's, Foxglove's) reads instead of the data
+        section must be what the data section holds: the statistics' counts and
+        log times, each chunk index's chunk (offset, length, log times, sizes,
+        compression, message indexes), the metadata and attachment indexes.
+        """
+        for _, _, record in summary:
+            if type(record) is Channel:
+                self._topics.setdefault(record.id, record.topic)
+                self._channel_ids.add(record.id)
+            elif type(record) is Schema:
+                self._schema_ids.add(record.id)
+        for off, size, record in summary:
+            kind = type(record)
+            what = None
+            if kind is Statistics:
+                what = self._statistics_disagree(record)
+            elif kind is ChunkIndex:
+                what = self._chunk_index_disagrees(record)
+            elif kind is MetadataIndex:
+                key = (record.offset, record.length, record.name)
+                if key not in self._metadata:
+                    what = (
+                        f"no metadata record named {record.name!r} has {record.length} bytes "
+                        f"at byte {record.offset}"
+                    )
+            elif kind is AttachmentIndex:
+                key = (
+                    record.offset, record.length, record.log_time, record.create_time,
+                    record.data_size, record.name, record.media_type,
+                )  # fmt: skip
+                if key not in self._attachments:
+                    what = (
+                        f"no attachment record named {record.name!r} with those fields has "
+                        f"{record.length} bytes at byte {record.offset}"
+                    )
+            if what is not None:
+                raise CorruptLogError(
+                    f"{self.path.name}: corrupt {_name(_OPCODES[kind])} record at bytes "
+                    f"{off}..{off + size} (summary section): {what}",
+                    off,
+                )
+        for kind, held in (
+            (ChunkIndex, self._chunk_offsets),
+            (MetadataIndex, [m[0] for m in self._metadata]),
+            (AttachmentIndex, [a[0] for a in self._attachments]),
         ):
-            raise CorruptLogError(
-                f"{self.path.name}: corrupt: the summary counts {statistics.message_count} "
-                f"messages in {statistics.chunk_count} chunks, the data section holds "
-                f"{self.messages} in {self.chunks}",
-                0,
+            listed = [(off, size, r) for off, size, r in summary if type(r) is kind]
+            if listed and sorted(_target(r) for _, _, r in listed) != sorted(held):
+                first, last = listed[0][0], listed[-1][0] + listed[-1][1]
+                raise CorruptLogError(
+                    f"{self.path.name}: corrupt {_name(_OPCODES[kind])} records at bytes "
+                    f"{first}..{last} (summary section): they index {len(listed)} records, "
+                    f"the data section holds {len(held)}",
+                    first,
+                )
+
+    def _statistics_disagree(self, stats: Statistics) -> str | None:
+        """How the statistics record disagrees with the data section; None if it does not."""
+        if stats.message_count != self.messages or stats.chunk_count != self.chunks:
+            return (
+                f"it counts {stats.message_count} messages in {stats.chunk_count} chunks, "
+                f"the data section holds {self.messages} in {self.chunks}"
             )
-        if indexed and sorted(indexed) != self._chunk_offsets:
-            raise CorruptLogError(
-                f"{self.path.name}: corrupt: the summary's chunk index ({len(indexed)} chunks) "
-                f"does not match the {self.chunks} chunks of the data section",
-                0,
+        counts = stats.channel_message_counts
+        for cid in sorted(set(counts) | set(self._channel_counts)):
+            said, held = counts.get(cid, 0), self._channel_counts.get(cid, 0)
+            if said != held:
+                topic = self._topics.get(cid)
+                on = f"channel {cid}" + (f" ({topic})" if topic is not None else "")
+                return f"it counts {said} messages on {on}, the data section holds {held}"
+        if self.messages and (stats.message_start_time, stats.message_end_time) != (
+            self.first_ns,
+            self.last_ns,
+        ):
+            return (
+                f"it says the messages span log time {_s(stats.message_start_time)}.."
+                f"{_s(stats.message_end_time)} s, they span {_s(self.first_ns or 0)}.."
+                f"{_s(self.last_ns)} s"
             )
+        for name, said, held in (
+            ("channels", stats.channel_count, len(self._channel_ids)),
+            ("schemas", stats.schema_count, len(self._schema_ids)),
+            ("metadata records", stats.metadata_count, len(self._metadata)),
+            ("attachments", stats.attachment_count, len(self._attachments)),
+        ):
+            if said != held:
+                return f"it counts {said} {name}, the file defines {held}"
+        return None
+
+    def _chunk_index_disagrees(self, index: ChunkIndex) -> str | None:
+        """How a chunk index record disagrees with its chunk; None if it does not."""
+        at = index.chunk_start_offset
+        facts = self._chunk_facts.get(at)
+        if facts is None:
+            return f"it indexes a chunk at byte {at}, where no chunk starts"
+        said = (index.message_start_time, index.message_end_time)
+        if said != (facts.first, facts.last):
+            return (
+                f"it says the chunk at byte {at} holds log time {_s(said[0])}..{_s(said[1])} s, "
+                f"its messages are at {_s(facts.first)}..{_s(facts.last)} s"
+            )
+        for name, said_value, held in (
+            ("length", index.chunk_length, facts.size),
+            ("compression", index.compression, facts.compression),
+            ("compressed size", index.compressed_size, facts.compressed_size),
+            ("uncompressed size", index.uncompressed_size, facts.uncompressed_size),
+            ("message index offsets", index.message_index_offsets, facts.index_offsets),
+            ("message index length", index.message_index_length, facts.index_size),
+        ):
+            if said_value != held:
+                return f"it gives the chunk at byte {at} {name} {said_value!r}, the file {held!r}"
+        return None
 
     def _cut(self, what: str, in_data: bool) -> None:
         """The file ends here: truncated, unless something read so far needed a CRC."""
