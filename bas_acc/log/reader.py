@@ -18,7 +18,7 @@ turned into arrays, so a string where a number is declared is a
 its types, its ``t`` must match the log time and grow, and one channel serves
 each topic; the per-step topics under a vehicle's namespace (``/f2/acc/gap``) are
 the same table entries, checked alike (:func:`contract_topic`). No message may be
-later than the run's configured duration plus a step. A truncated file is
+later than the longest run a configuration may ask for. A truncated file is
 read up to its last complete record, flagged ``truncated`` and explained in
 ``warnings``; a corrupt one raises :class:`~bas_acc.log.scan.CorruptLogError`.
 """
@@ -776,33 +776,16 @@ def _read_records(path: Path, reading: _Reading, records: Iterator[Any]) -> bool
     return header
 
 
-def _run_bound(reading: _Reading) -> tuple[float, float] | None:
-    """The ``run`` metadata's ``(duration, dt)`` [s] if both are finite numbers > 0, else None."""
-    run = reading.metadata.get(RUN_METADATA)
-    try:
-        config = orjson.loads(run["config"]) if run is not None else None
-    except (KeyError, orjson.JSONDecodeError):
-        return None  # the configuration's own checks word what is wrong with it
-    if not isinstance(config, dict):
-        return None
-    duration, dt = config.get("duration"), config.get("dt")
-    if not all(type(x) in (int, float) and 0 < x < float("inf") for x in (duration, dt)):
-        return None
-    return float(duration), float(dt)
-
-
 def _check_log_times(reading: _Reading) -> None:
-    """Refuse a message at a log time no run could have written: one :class:`LogError`.
+    """Refuse a message at a log time no run can write: one :class:`LogError`.
 
-    A run's steps end at ``round(duration / dt) * dt``, within half a step of its
-    configured duration, so nothing it writes is later than duration + dt; without
-    a usable configuration (a foreign log) the bound is the longest run any
-    configuration may ask for (:data:`~bas_acc.config.MAX_STEPS` steps of at most
-    :data:`~bas_acc.config.MAX_DT`), one step more.
+    No configuration runs longer than :data:`~bas_acc.config.MAX_STEPS` steps of
+    at most :data:`~bas_acc.config.MAX_DT`, so a later log time (2**64 - 1 ns would
+    be an 18-billion-second run) is not a run's. A log time within that bound but
+    past the run's own configured duration is evidence the verdict weighs
+    (:mod:`bas_acc.analysis.judgeable`: UNJUDGED), not an unreadable file.
     """
-    config = _run_bound(reading)
-    bound_s = _LONGEST_RUN if config is None else min(sum(config), _LONGEST_RUN)
-    bound = round(bound_s * 1e9) + _T_TOLERANCE_NS
+    bound = round(_LONGEST_RUN * 1e9)
     late = [(ns, reading.channels[cid].topic) for cid, ns in reading.late.items()]
     for cid, sink in reading.sinks.items():
         if isinstance(sink, _Count):
@@ -813,23 +796,13 @@ def _check_log_times(reading: _Reading) -> None:
             continue
         if last > bound:
             late.append((last, reading.channels[cid].topic))
-    if not late:
-        return
-    log_time, topic = max(late)
-    at = (
-        f"{reading.path.name}: {topic} has a message at log time {log_time} ns "
-        f"({log_time / 1e9:.3f} s)"
-    )
-    if bound_s < _LONGEST_RUN:
-        duration, dt = config
+    if late:
+        log_time, topic = max(late)
         raise LogError(
-            f"{at}, after the end of its run (the run metadata configures duration={duration:g} "
-            f"s at dt={dt:g} s: no step is later than {bound_s:.3f} s)"
+            f"{reading.path.name}: {topic} has a message at log time {log_time} ns "
+            f"({log_time / 1e9:.3f} s), beyond {_LONGEST_RUN:.0f} s: no bas_acc run is that "
+            f"long (at most {MAX_STEPS:.0e} steps of at most {MAX_DT:g} s, one step more)"
         )
-    raise LogError(
-        f"{at}, beyond {_LONGEST_RUN:.0f} s: no bas_acc run is that long "
-        f"({MAX_STEPS:.0e} steps of at most {MAX_DT:g} s)"
-    )
 
 
 def _assemble(reading: _Reading, scanner: RecordScanner) -> Log:

@@ -506,35 +506,39 @@ def test_the_recorders_own_logs_agree_with_their_summary(logs):
 
 # -- 3. absurd log times ------------------------------------------------------------------------
 
+LONGEST_NS = (10**8 + 1) * 10**9  # 1e8 steps of at most 1 s (RunConfig's bounds), one step more
+
+
+def _beyond(name: str, topic: str, at: int) -> str:
+    return (
+        f"{name}: {topic} has a message at log time {at} ns ({at / 1e9:.3f} s), beyond "
+        "100000001 s: no bas_acc run is that long (at most 1e+08 steps of at most 1 s, one "
+        "step more)"
+    )
+
 
 def test_a_scene_message_at_the_largest_log_time_is_refused(logs, tmp_path):
     bad = copy(logs["platoon"], tmp_path / "late.mcap", extra=("/scene", 2**64 - 1))
     _mcap_reads_it(bad)
-    message = (
-        "late.mcap: /scene has a message at log time 18446744073709551615 ns (18446744073.710 s), "
-        "after the end of its run (the run metadata configures duration=2 s at dt=0.02 s: no "
-        "step is later than 2.020 s)"
-    )
+    message = _beyond("late.mcap", "/scene", 2**64 - 1)
+    assert "(18446744073.710 s)" in message
     _refused(bad, message)
     _both_commands_refuse(bad, message)
 
 
-def test_a_message_two_steps_after_the_end_is_refused(logs, tmp_path):
-    at = round((DURATION + 2 * DT) * 1e9)
-    bad = copy(logs["single"], tmp_path / "after.mcap", extra=("/events", at))
-    _refused(
-        bad,
-        f"after.mcap: /events has a message at log time {at} ns (2.040 s), after the end of its "
-        "run (the run metadata configures duration=2 s at dt=0.02 s: no step is later than "
-        "2.020 s)",
-    )
+def test_the_bound_is_the_longest_run_a_configuration_allows(logs, tmp_path):
+    """A message at the bound is read (the verdict weighs it); one nanosecond later is not."""
+    at_bound = copy(logs["single"], tmp_path / "bound.mcap", extra=("/scene", LONGEST_NS))
+    assert read_log(at_bound).duration_s == pytest.approx(LONGEST_NS / 1e9, abs=1e-6)
+    bad = copy(logs["single"], tmp_path / "past.mcap", extra=("/scene", LONGEST_NS + 1))
+    _refused(bad, _beyond("past.mcap", "/scene", LONGEST_NS + 1))
 
 
-def test_without_a_configuration_the_bound_is_the_longest_run(logs, tmp_path):
-    at = 2**63 + 5  # past int64 nanoseconds too
-    bad = copy(logs["single"], tmp_path / "noconfig.mcap", extra=("/acc/gap", at), metadata=False)
-    _refused(
-        bad,
-        f"noconfig.mcap: /acc/gap has a message at log time {at} ns (9223372036.855 s), beyond "
-        "100000001 s: no bas_acc run is that long (1e+08 steps of at most 1 s)",
-    )
+def test_a_log_time_past_int64_gets_the_same_refusal(logs, tmp_path):
+    """2**63 ns and more does not fit the arrays' int64: the same check, the same line."""
+    at = 2**63 + 5
+    for metadata in (True, False):
+        bad = copy(
+            logs["single"], tmp_path / "huge.mcap", extra=("/acc/gap", at), metadata=metadata
+        )
+        _refused(bad, _beyond("huge.mcap", "/acc/gap", at))
