@@ -41,7 +41,7 @@ from mcap_layout import layout
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.errors import LogError
 from bas_acc.log import read_log
-from bas_acc.log.scan import CorruptLogError
+from bas_acc.log.scan import CorruptLogError, RecordScanner
 from bas_acc.log.topics import TOPICS, json_schema
 
 DT = 0.02  # [s]
@@ -142,6 +142,11 @@ def _mcap_reads_it(path: Path) -> None:
 def _refused(path: Path, message: str, error: type[LogError] = LogError) -> None:
     with pytest.raises(error, match=f"^{re.escape(message)}$"):
         read_log(path)
+    if error is CorruptLogError:  # both ways of walking the records find the same first one
+        for batches in (False, True):
+            with pytest.raises(CorruptLogError, match=f"^{re.escape(message)}$"):
+                for _ in RecordScanner(path, batches=batches):
+                    pass
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -465,6 +470,26 @@ def test_a_message_index_that_misdates_a_message_is_corrupt(indexed, tmp_path):
         f"byte {first_chunk}): the entry for chunk byte {where} says channel 1 at log time "
         f"{(log_time + STEP_NS) / 1e9:.3f} s, the message there is on channel 1 at "
         f"{log_time / 1e9:.3f} s",
+        CorruptLogError,
+    )
+
+
+def test_a_message_index_listing_a_message_twice_is_corrupt(indexed, tmp_path):
+    first_chunk = _chunk_facts(indexed, 0).chunk_start_offset
+    entry = {}
+
+    def twice(m: MessageIndex) -> None:
+        entry["where"] = m.records[0][1]
+        m.records[1] = (m.records[1][0], entry["where"])
+
+    bad = rewrite(indexed, tmp_path / "twice.mcap", Opcode.MESSAGE_INDEX, _one(0, twice))
+    indexes = [r for r in layout(bad) if r.op == Opcode.MESSAGE_INDEX]
+    after = [r for r in indexes if first_chunk < r.offset < _chunk_facts(bad, 1).chunk_start_offset]
+    _refused(
+        bad,
+        f"twice.mcap: corrupt message_index records at bytes {after[0].offset}..{after[-1].end} "
+        f"(after the chunk at byte {first_chunk}): two entries point at chunk byte "
+        f"{entry['where']}",
         CorruptLogError,
     )
 
