@@ -455,9 +455,9 @@ def sampled(log: Any, t: np.ndarray) -> tuple[np.ndarray, list[np.ndarray], list
     Only the times the run reached (a run that ended early is cut there). An OpenACC
     file's times, shifted from epoch seconds, miss the 10-Hz grid by up to ~1e-7 s.
     """
-    from bas_acc.analysis.platoon_log import platoon_vehicles
+    from bas_acc.analysis.vehicles import log_vehicles
 
-    names = platoon_vehicles(log)
+    names = log_vehicles(log).names
     lead = log.topics[f"/{names[0]}/lead/state"]
     t = t[t <= lead["t"][-1] + 1e-6]
     speeds = [lead["v"][nearest(lead["t"], t)]]

@@ -99,10 +99,10 @@ def vehicles_table(log: Any, vehicles: list[str]) -> dict[str, np.ndarray]:
     """The long table of a log of many ``vehicles``: ``t``, ``vehicle``, then each field.
 
     The rows of each vehicle are :func:`step_table` of its part of the log
-    (:func:`bas_acc.analysis.platoon_log.vehicle_log`), in the order of ``vehicles``;
+    (:func:`bas_acc.analysis.vehicles.vehicle_log`), in the order of ``vehicles``;
     a column one vehicle lacks is null in its rows.
     """
-    from bas_acc.analysis.platoon_log import vehicle_log
+    from bas_acc.analysis.vehicles import vehicle_log
 
     parts = [step_table(vehicle_log(log, name)) for name in vehicles]
     names: list[str] = []
@@ -223,10 +223,10 @@ def export_log(
     :func:`vehicles_table`; ``vehicle`` exports that one vehicle as a
     single-follower table (and the events that carry no vehicle or it).
     """
-    from bas_acc.analysis.vehicles import log_vehicles, one_vehicle
+    from bas_acc.analysis.vehicles import one_vehicle, view_vehicles
 
     fmt, out, ev_out = export_paths(out, fmt, inputs=[log.path])
-    vehicles = log_vehicles(log)
+    vehicles = view_vehicles(log)
     if vehicle is not None:
         log = one_vehicle(log, vehicle, vehicles)
         vehicles = []

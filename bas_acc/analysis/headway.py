@@ -289,10 +289,11 @@ def check_headway(
     when the log has no ``/acc/gap`` or no ``/ego/state`` messages or a bad τ_d.
     """
     check_options(tau_d, min_gap, grace)
-    from bas_acc.analysis.platoon_log import check_platoon, platoon_vehicles
+    from bas_acc.analysis.platoon_log import check_platoon
+    from bas_acc.analysis.vehicles import log_vehicles
 
-    vehicles = platoon_vehicles(log)
-    if vehicles:  # a platoon: every follower judged, the verdict names the vehicle
+    vehicles = log_vehicles(log)
+    if vehicles.many:  # every vehicle judged by the one rule, the verdict names the vehicle
         return check_platoon(
             log, vehicles, check_headway, tau_d=tau_d, min_gap=min_gap, grace=grace,
             string_stable=string_stable, iso15622=iso15622, min_ttc=min_ttc,

@@ -4,7 +4,7 @@
 ``--live``): a 3D panel on ``/scene``, the ``/events`` messages and four Plot
 panels. :func:`log_layout` makes the layout of a given log from that file as the
 template. For a log of many vehicles (``/f1/ego/state``, …, any vehicle names,
-:func:`~bas_acc.analysis.vehicles.log_vehicles`) it keeps the 3D and events
+:func:`~bas_acc.analysis.vehicles.view_vehicles`) it keeps the 3D and events
 panels and adds two Plot panels of the whole string (every vehicle's speed with
 the lead's, coloured by position as ``bas-acc plot`` colours them; every
 vehicle's h) and a Tab panel with one tab per vehicle holding the template's four
@@ -31,7 +31,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from bas_acc.analysis.vehicles import log_vehicles, vehicle_topic
+from bas_acc.analysis.vehicles import vehicle_topic, view_vehicles
 from bas_acc.outputs import output_file, write_atomic
 
 __all__ = [
@@ -281,7 +281,7 @@ def _rename(node: Any, ids: dict[str, str]) -> Any:
 def log_layout(log: Any) -> dict[str, Any]:
     """The Foxglove layout of ``log`` (:class:`bas_acc.log.Log`): only topics it has."""
     present = {topic for topic, count in log.counts.items() if count > 0}
-    vehicles = log_vehicles(log)
+    vehicles = view_vehicles(log)
     template = shipped_layout()
     layout = _platoon_layout(template, vehicles) if vehicles else template
     return _prune(layout, present)

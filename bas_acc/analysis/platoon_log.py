@@ -1,10 +1,12 @@
-"""A platoon's log: its vehicles' namespaces, per-vehicle views, the string's gains.
+"""A log of many vehicles judged: each vehicle's verdict, the string's gains.
 
-A platoon run (``platoon = N``) writes each follower's messages under ``/f{i}/``
-(``/f1/ego/state``, ``/f1/acc/gap``, ``/f1/lead/state`` = its predecessor, ...), the
-same messages a single-follower log has at the top level. :func:`vehicle_log` gives
-one follower's part as a single-follower :class:`~bas_acc.log.Log`, so every
-single-follower metric and check applies to it unchanged.
+A platoon run (``platoon = N``, or a SUMO list of egos) writes each follower's messages
+under its own namespace (``/f1/ego/state``, ``/f1/acc/gap``, ``/f1/lead/state`` = its
+predecessor, ...), the same messages a single-follower log has at the top level. Which
+vehicles a log has is the one rule :func:`~bas_acc.analysis.vehicles.log_vehicles`;
+:func:`check_platoon` judges each vehicle's part
+(:func:`~bas_acc.analysis.vehicles.vehicle_log`) as a single-follower log and is
+unjudged wherever the rule found the metadata, topics and events disagreeing.
 
 The string (:mod:`bas_acc.analysis.string_stability`) runs lead → f1 → … → fN on the
 logged speeds at the common step times: ``amplification_peak`` and ``amplification_l2``
@@ -19,18 +21,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from typing import Any
 
 import numpy as np
 
-from bas_acc.analysis.headway import verdict_of
+from bas_acc.analysis.headway import DEFAULT_TAU_D, verdict_of
+from bas_acc.analysis.judgeable import run_tau
 from bas_acc.analysis.string_stability import amplification_l2, amplification_peak
+from bas_acc.analysis.vehicles import LogVehicles, log_vehicles, vehicle_log
 
 __all__ = [
     "STRING_TOLERANCE",
-    "platoon_vehicles",
-    "vehicle_log",
+    "PlatoonCheck",
+    "check_platoon",
     "string_of",
     "string_summary",
     "string_unstable_reason",
@@ -39,45 +42,6 @@ __all__ = [
 #: A pair gain up to ``1 + STRING_TOLERANCE`` counts as not amplifying (float noise).
 STRING_TOLERANCE = 1e-3
 _STILL = 1e-9  # [m/s] a lead whose speed deviates less than this does not vary
-_VEHICLE = re.compile(r"^/(f[1-9][0-9]*)/ego/state$")
-
-
-def platoon_vehicles(log: Any) -> list[str]:
-    """The followers of a platoon log (``f1``, ``f2``, … in order); none for a single follower.
-
-    A log whose ``run`` metadata lists ``vehicles`` (a SUMO run with several controlled
-    vehicles: their SUMO ids, in string order) has those that have an ``/ego/state``.
-    """
-    listed = (log.run_config or {}).get("vehicles")
-    if isinstance(listed, list) and all(isinstance(v, str) for v in listed):
-        return [v for v in listed if f"/{v}/ego/state" in log.counts]
-    found = [m.group(1) for name in log.counts if (m := _VEHICLE.match(name))]
-    return sorted(found, key=lambda name: int(name[1:]))
-
-
-def vehicle_log(log: Any, name: str) -> Any:
-    """Follower ``name``'s part of a platoon log, as a single-follower log.
-
-    Its topics without the ``/{name}`` prefix; the events that carry no vehicle or
-    this one (``/scene`` and ``/events`` stay the run's).
-    """
-    prefix = f"/{name}/"
-    cut = len(prefix) - 1
-
-    def mine(topic: str) -> str | None:
-        if topic.startswith(prefix):
-            return topic[cut:]
-        return topic if topic in ("/scene", "/events") else None
-
-    topics = {k: v for t, v in log.topics.items() if (k := mine(t)) is not None}
-    counts = {k: v for t, v in log.counts.items() if (k := mine(t)) is not None}
-    events = [e for e in log.events if _vehicle_of(e) in (None, name)]
-    return dataclasses.replace(log, topics=topics, counts=counts, events=events)
-
-
-def _vehicle_of(event: dict[str, Any]) -> Any:
-    detail = event.get("detail")
-    return detail.get("vehicle") if isinstance(detail, dict) else None
 
 
 def _fin(x: float) -> float | None:
@@ -128,8 +92,8 @@ def string_summary(log: Any, t_from: float | None = None) -> dict[str, Any]:
     """
     if t_from is not None and not (isinstance(t_from, (int, float)) and math.isfinite(t_from)):
         raise ValueError(f"t_from must be a finite time in seconds or None, got {t_from!r}")
-    vehicles = platoon_vehicles(log)
-    prefixes = [f"/{name}" for name in vehicles] or [""]
+    found = log_vehicles(log)
+    prefixes = [f"/{name}" for name in found.judged] or [""]
     got = _speeds(log, prefixes, t_from)
     out: dict[str, Any] = {"tolerance": STRING_TOLERANCE}
     if t_from is not None:
@@ -189,11 +153,14 @@ def string_unstable_reason(string: dict[str, Any]) -> str | None:
 
 @dataclasses.dataclass(frozen=True)
 class PlatoonCheck:
-    """The verdict on a platoon log: each follower's :class:`~bas_acc.analysis.HeadwayCheck`.
+    """The verdict on a log of many vehicles: each judged vehicle's :class:`HeadwayCheck`.
 
-    It fails when any follower fails (or, with ``string_stable``, when the string
-    amplifies), is unjudged when any follower is (or the string cannot be judged and
-    was asked for), and its lines name the vehicle.
+    It fails when any judged vehicle fails (or, with ``string_stable``, when the string
+    amplifies), is unjudged when any is, when the log's vehicles disagree (``problems``,
+    from :func:`~bas_acc.analysis.vehicles.log_vehicles`), when no vehicle could be
+    judged, or when the string cannot be judged and was asked for. ``leaderless``
+    vehicles (controlled, never a lead: no headway to keep) are named on its line, not
+    judged, and neither pass nor fail it. Its lines name the vehicle.
     """
 
     name: str
@@ -201,29 +168,36 @@ class PlatoonCheck:
     tau_d: float
     min_gap: float | None
     grace_s: float
-    checks: tuple[tuple[str, Any], ...]  # (vehicle, HeadwayCheck) in platoon order
+    checks: tuple[tuple[str, Any], ...]  # (vehicle, HeadwayCheck) in string order
     string: dict[str, Any] | None = None  # string_summary, when asked for
     string_required: bool = False
+    leaderless: tuple[str, ...] = ()  # controlled vehicles that never had a lead
+    problems: tuple[str, ...] = ()  # where the log's metadata, topics and events disagree
 
     @property
     def min_h_m(self) -> float | None:
+        """The least h over the judged vehicles [m] (None: none has a gap sample)."""
         known = [c.min_h_m for _, c in self.checks if c.min_h_m is not None]
         return min(known) if known else None
 
     @property
     def violations(self) -> tuple[Any, ...]:
+        """Every judged vehicle's violations, in string order."""
         return tuple(v for _, c in self.checks for v in c.violations)
 
     @property
     def counted(self) -> tuple[Any, ...]:
+        """The violations that count (not excused by the grace rule)."""
         return tuple(v for _, c in self.checks for v in c.counted)
 
     @property
     def excused(self) -> tuple[Any, ...]:
+        """The violations excused by the grace rule."""
         return tuple(v for _, c in self.checks for v in c.excused)
 
     @property
     def departures(self) -> tuple[Any, ...]:
+        """Every judged vehicle's departures from the standards asked for."""
         return tuple(d for _, c in self.checks for d in c.departures)
 
     @property
@@ -235,24 +209,36 @@ class PlatoonCheck:
 
     @property
     def unjudged(self) -> tuple[str, ...]:
-        out = [f"{n}: {r}" for n, c in self.checks for r in c.unjudged]
+        """Why the log cannot be certified: the vehicles' disagreements, then each vehicle's."""
+        out = list(self.problems)
+        if not self.checks:
+            out.append("no vehicle with a lead to judge")
+        out += [f"{n}: {r}" for n, c in self.checks for r in c.unjudged]
         if self.string_required and self.string is not None and self.string["stable"] is None:
             out.append(f"string: {self.string['unjudged']}")
         return tuple(out)
 
     @property
     def verdict(self) -> str:
+        """``fail`` if a judged vehicle (or the string) fails, else ``unjudged``/``pass``."""
         failed = any(c.verdict == "fail" for _, c in self.checks) or self.string_failure
         return verdict_of(bool(failed), self.unjudged)
 
     @property
     def passed(self) -> bool:
+        """Whether the log is certified."""
         return self.verdict == "pass"
 
+    def _leaderless(self) -> str:
+        return "".join(f"; {n}: no leader, not judged" for n in self.leaderless)
+
     def line(self) -> str:
-        """``PASS path min_h=…m vehicles=N``; ``FAIL`` naming each failing vehicle; ``UNJUDGED``."""
+        """``PASS path min_h=…m vehicles=N``; ``FAIL`` naming each failing vehicle; ``UNJUDGED``.
+
+        ``vehicles`` counts the judged ones; each leaderless vehicle is named after it.
+        """
         if self.verdict == "unjudged":
-            return f"UNJUDGED {self.path}: " + "; ".join(self.unjudged)
+            return f"UNJUDGED {self.path}: " + "; ".join(self.unjudged) + self._leaderless()
         h = self.min_h_m
         words = [self.verdict.upper(), self.path, "min_h=" + ("-" if h is None else f"{h:.3f}m"),
                  f"vehicles={len(self.checks)}"]  # fmt: skip
@@ -262,6 +248,7 @@ class PlatoonCheck:
                 line += f"; {name}: " + c.line().split(" ", 2)[2]
         if self.string_failure:
             line += "; " + self.string_failure
+        line += self._leaderless()
         if self.unjudged:
             line += "; also UNJUDGED: " + "; ".join(self.unjudged)
         return line
@@ -278,17 +265,29 @@ class PlatoonCheck:
         return ""
 
 
-def check_platoon(log: Any, vehicles: list[str], check_one: Any, *, tau_d: float | None,
+def check_platoon(log: Any, vehicles: LogVehicles, check_one: Any, *, tau_d: float | None,
                   min_gap: float | None, grace: float, string_stable: bool,
                   **standards: Any) -> PlatoonCheck:  # fmt: skip
-    """Judge every follower of a platoon log with ``check_one`` (``check_headway``)."""
-    checks = tuple(
-        (n, check_one(vehicle_log(log, n), tau_d, min_gap=min_gap, grace=grace, **standards))
-        for n in vehicles
+    """Judge each vehicle of ``log`` that ``vehicles`` can judge with ``check_one``.
+
+    ``check_one`` is ``check_headway``; a top-level stream (a single-follower log whose
+    metadata or events disagree, or one beside namespaces) is judged too, as ``ego``.
+    """
+
+    def judge(name: str | None) -> Any:
+        view = vehicle_log(log, name)
+        return check_one(view, tau_d, min_gap=min_gap, grace=grace, **standards)
+
+    top = vehicles.top_level and (
+        not vehicles.names or all(log.counts.get(t) for t in ("/ego/state", "/acc/gap"))
     )
-    first = checks[0][1]
+    names = ((None,) if top else ()) + vehicles.judged
+    checks = tuple((n or "ego", judge(n)) for n in names)
+    path = str(log.path)
+    tau = checks[0][1].tau_d if checks else (tau_d or run_tau(log, DEFAULT_TAU_D))
     return PlatoonCheck(
-        name=first.name, path=first.path, tau_d=first.tau_d, min_gap=min_gap, grace_s=grace,
-        checks=checks, string=string_summary(log) if string_stable else None,
-        string_required=string_stable,
+        name=path.replace("\\", "/").rsplit("/", 1)[-1], path=path, tau_d=tau,
+        min_gap=min_gap, grace_s=grace, checks=checks,
+        string=string_summary(log) if string_stable else None, string_required=string_stable,
+        leaderless=vehicles.leaderless, problems=vehicles.unjudged,
     )  # fmt: skip

@@ -66,14 +66,14 @@ def plot_logs(
     vehicle of each log the single-follower way. Mixing both kinds without
     ``vehicle`` is refused (:class:`ConfigError`).
     """
-    from bas_acc.analysis.vehicles import log_vehicles, one_vehicle
+    from bas_acc.analysis.vehicles import one_vehicle, view_vehicles
 
     out = Path(out)
     if not logs:
         raise ConfigError("plot needs at least one log")
     fmt = check_plot_path(out, [log.path for log in logs])
     names = [Path(str(log.path)).name for log in logs]
-    vehicles = [log_vehicles(log) for log in logs]
+    vehicles = [view_vehicles(log) for log in logs]
     if vehicle is not None:
         logs = [one_vehicle(log, vehicle, v) for log, v in zip(logs, vehicles, strict=True)]
         fig = single_figure(logs, [f"{n} ({vehicle})" for n in names], tau_d)
@@ -231,7 +231,7 @@ def string_figure(
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
-    from bas_acc.analysis.platoon_log import vehicle_log
+    from bas_acc.analysis.vehicles import vehicle_log
 
     fig = Figure(figsize=(7.5 * len(logs) + 1.5, 11), layout="constrained")
     cols = fig.subfigures(1, len(logs), squeeze=False)[0]

@@ -76,11 +76,11 @@ def summarize(
     envelope with ``iso15622``, default its commonly cited limits) come from
     :func:`bas_acc.analysis.standards.standards_summary`.
     """
-    from bas_acc.analysis.platoon_log import platoon_vehicles
+    from bas_acc.analysis.vehicles import log_vehicles
 
     if tau_d is None:
         tau_d = run_tau(log, DEFAULT_TAU_D)
-    vehicles = platoon_vehicles(log)
+    vehicles = list(log_vehicles(log).names)
     if vehicles:
         return _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
     return _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
@@ -178,7 +178,8 @@ def _summarize_platoon(
     violations summed, the largest ``max_abs_z`` and acceleration), with the vehicle
     they belong to (``min_h_m_vehicle``, ...).
     """
-    from bas_acc.analysis.platoon_log import string_summary, vehicle_log
+    from bas_acc.analysis.platoon_log import string_summary
+    from bas_acc.analysis.vehicles import vehicle_log
 
     per = {}
     for name in vehicles:

@@ -1,35 +1,54 @@
-"""The controlled vehicles of a log, in string order, for the views (plot, export, layout).
+"""The controlled vehicles of a log: one rule for check, inspect, plot, export and layout.
 
 A single-follower log has its messages at the top level (``/ego/state``); a log of
 many controlled vehicles has one namespace per vehicle (``/f1/ego/state``,
-``/f1/acc/gap``, …; a SUMO run may name them by any vehicle id, ``/<id>/ego/state``).
-:func:`log_vehicles` reads the names from the log's topics, never assuming
-``f1 … fN``: the analytic platoon's ``f1, f2, …`` in number order (as ``inspect``
-lists them, :func:`~bas_acc.analysis.platoon_log.platoon_vehicles`), other names
-front to back by their first logged position ``x`` (along the road, as the loop
-logs it), then by name; a list of vehicles in the ``run`` metadata, where
-``platoon_vehicles`` reads one, comes first in its order. :func:`one_vehicle`
-gives one vehicle's part as a single-follower log.
+``/f1/acc/gap``, …; a SUMO run names them by vehicle id, ``/<id>/ego/state``) and its
+``run`` metadata says which: ``vehicles`` (the namespaces, in string order; both the
+analytic platoon and SUMO write it) and, for the analytic platoon, ``platoon`` = N
+(its followers are ``f1 … fN``). :func:`log_vehicles` reads both and the topics and
+returns the vehicles with every place where they disagree (:class:`LogVehicles`):
+``check`` and ``inspect``'s verdict call such a log unjudged with those reasons; the
+views (plot, export, layout) show the vehicles the topics have, so that a log that
+disagrees can still be looked at. Vehicles are in string order: the metadata's
+``vehicles`` first, in its order, then any other namespace front to back by its first
+logged position ``x``, then by name. :func:`vehicle_log` gives one vehicle's part as a
+single-follower log (a :class:`VehicleLog`), which every single-follower metric and
+check takes unchanged.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import re
+from collections import Counter
 from typing import Any
 
 import numpy as np
 
-from bas_acc.analysis.platoon_log import platoon_vehicles, vehicle_log
 from bas_acc.errors import ConfigError, LogError
-from bas_acc.log.topics import TOPICS
+from bas_acc.log.reader import Log
+from bas_acc.log.topics import JUDGEABLE_END_REASONS, TOPICS
 
-__all__ = ["log_vehicles", "one_vehicle", "vehicle_topic"]
+__all__ = [
+    "LogVehicles",
+    "VehicleLog",
+    "log_vehicles",
+    "view_vehicles",
+    "vehicle_log",
+    "one_vehicle",
+    "vehicle_topic",
+]
 
 _PER_STEP = tuple(name for name, topic in TOPICS.items() if topic.per_step)
+#: the per-step topics every vehicle has at every step (the others only with a lead)
+_EVERY_STEP = tuple(name for name in _PER_STEP if TOPICS[name].only_if is None)
 _NAMESPACED = re.compile(
     r"^/(?P<vehicle>.+?)(?P<topic>" + "|".join(re.escape(t) for t in _PER_STEP) + r")$"
 )
-_EGO = "/ego/state"
+_EGO, _GAP, _LEAD = "/ego/state", "/acc/gap", "/lead/state"
+#: events about one controlled vehicle: the vehicle they name must be one of the log's
+_VEHICLE_EVENTS = frozenset({"violation", "collision", "lead_changed"})
+_STREAM_END = "ego_arrived"  # a warning with this reason: the vehicle reached its route's end
 
 
 def vehicle_topic(vehicle: str, topic: str) -> str:
@@ -37,34 +56,309 @@ def vehicle_topic(vehicle: str, topic: str) -> str:
     return f"/{vehicle}{topic}"
 
 
-def log_vehicles(log: Any) -> list[str]:
-    """The vehicles with their own namespace in ``log``, in string order; [] for one follower.
+@dataclasses.dataclass
+class VehicleLog(Log):
+    """One vehicle's part of a log of many (:func:`vehicle_log`): a single-follower log."""
 
-    Raises :class:`LogError` for a namespace with per-step messages but none on
-    its ``ego/state`` (the topic whose times are the vehicle's steps).
+    vehicle: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class LogVehicles:
+    """What :func:`log_vehicles` found: the vehicles, and where the evidence disagrees.
+
+    ``names``: every namespace with per-step messages, in string order (empty: a
+    single-follower log). ``leaderless``: those with steps but never a lead (no
+    ``lead/state`` nor ``acc/gap`` message: nothing to judge; reported, not judged).
+    ``stepless``: those with per-step messages but no ``ego/state`` (no steps).
+    ``top_level``: the log has top-level per-step messages (``/ego/state``, ...).
+    ``unjudged``: one phrase per disagreement between the metadata, the topics and the
+    events (a log with any cannot be certified).
     """
+
+    names: tuple[str, ...] = ()
+    leaderless: tuple[str, ...] = ()
+    stepless: tuple[str, ...] = ()
+    top_level: bool = False
+    unjudged: tuple[str, ...] = ()
+
+    @property
+    def judged(self) -> tuple[str, ...]:
+        """The vehicles a check judges: with steps and a lead (all but the two above)."""
+        skip = set(self.leaderless) | set(self.stepless)
+        return tuple(n for n in self.names if n not in skip)
+
+    @property
+    def many(self) -> bool:
+        """Whether the log is judged vehicle by vehicle (namespaces, or anything amiss)."""
+        return bool(self.names or self.unjudged)
+
+
+def _names(value: Any) -> list[str] | None:
+    if isinstance(value, list) and all(isinstance(v, str) and v for v in value):
+        return value
+    return None
+
+
+def _shown(log: Any) -> tuple[dict[str, set[str]], list[str]]:
+    """Namespace → its per-step topics with messages; the top-level per-step topics."""
     named: dict[str, set[str]] = {}
+    top = []
     for topic, count in log.counts.items():
-        m = _NAMESPACED.match(topic)
-        if m and count > 0 and not topic.startswith("/foxglove"):
+        if not count or topic.startswith("/foxglove"):
+            continue
+        if topic in _PER_STEP:
+            top.append(topic)
+        elif m := _NAMESPACED.match(topic):
             named.setdefault(m["vehicle"], set()).add(m["topic"])
-    for vehicle in sorted(named):
-        if _EGO not in named[vehicle] or not len(
-            (log.topics.get(vehicle_topic(vehicle, _EGO)) or {}).get("t", ())
-        ):
-            shown = vehicle_topic(vehicle, sorted(named[vehicle])[0])
-            raise LogError(
-                f"{log.path.name} has {shown} messages but no "
-                f"{vehicle_topic(vehicle, _EGO)} messages: vehicle {vehicle!r} has no steps"
+    return named, top
+
+
+def _listed(config: Any, reasons: list[str]) -> list[str] | None:
+    """The vehicles the ``run`` metadata lists (``vehicles``, ``platoon``); None: none."""
+    if not isinstance(config, dict):
+        return None
+    listed = None
+    if config.get("vehicles") is not None:
+        listed = _names(config["vehicles"])
+        if listed is None:
+            reasons.append(
+                f"the run metadata's vehicles is not a list of vehicle names, got "
+                f"{config['vehicles']!r}"
             )
-    listed = [v for v in platoon_vehicles(log) if v in named]
+            return None
+        twice = sorted(v for v, k in Counter(listed).items() if k > 1)
+        if twice:
+            reasons.append(f"the run metadata lists vehicle {twice[0]!r} twice")
+        listed = list(dict.fromkeys(listed))
+    n = config.get("platoon")
+    if n is None:
+        return listed
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        reasons.append(f"the run metadata's platoon is not a count of followers, got {n!r}")
+        return listed
+    followers = [f"f{i}" for i in range(1, n + 1)]
+    if listed is None:
+        reasons.append(f"the run metadata has platoon {n} but lists no vehicles")
+    elif listed != followers:
+        reasons.append(
+            f"the run metadata has platoon {n} (vehicles f1 … f{n}) but lists vehicles "
+            f"{', '.join(listed) or 'none'}"
+        )
+    return followers if listed is None else listed
+
+
+def _quoted(names: Any) -> str:
+    return ", ".join(sorted(names))
+
+
+def log_vehicles(log: Any) -> LogVehicles:
+    """The controlled vehicles of ``log`` by the one rule (see the module docstring).
+
+    The vehicles are what the ``run`` metadata lists and what the topics show. Every
+    disagreement is a reason in ``unjudged``: a vehicle listed without messages or with
+    messages but not listed (renamed, extra), listed twice, a ``platoon`` count that
+    disagrees, a namespace nested under another vehicle's, a vehicle that misses a
+    per-step topic the others have or has a lead but no gap (or, in an analytic
+    platoon, where every follower has a lead, no lead at all), a top-level stream
+    beside the namespaces, an event naming a vehicle the log does not have. A
+    :class:`VehicleLog` (one vehicle's part) is a single-follower log.
+    """
+    if isinstance(log, VehicleLog):
+        return LogVehicles(top_level=True)
+    reasons: list[str] = []
+    config = log.run_config
+    named, top = _shown(log)
+    listed = _listed(config, reasons)
+    if listed is not None:
+        missing = [v for v in listed if v not in named]
+        extra = [v for v in named if v not in listed]
+        if missing:
+            reasons.append(
+                f"the run metadata lists vehicle {missing[0]!r}, the log has no "
+                f"{vehicle_topic(missing[0], '/…')} messages"
+                + (
+                    f" ({len(missing)} vehicles missing: {_quoted(missing)})"
+                    if len(missing) > 1
+                    else ""
+                )
+            )
+        if extra:
+            reasons.append(
+                f"the log has {vehicle_topic(sorted(extra)[0], '/…')} messages, but "
+                f"{sorted(extra)[0]!r} is not a vehicle the run metadata lists ("
+                + (", ".join(listed) or "none")
+                + ")"
+                + (f"; {len(extra)} such namespaces: {_quoted(extra)}" if len(extra) > 1 else "")
+            )
+    elif named:
+        reasons.append(
+            f"the log has vehicle namespaces ({_quoted(named)}) but its run metadata lists "
+            "no vehicles"
+        )
+    if named and top:
+        reasons.append(
+            f"a top-level {sorted(top)[0]} stream beside the vehicles' namespaces "
+            f"({_quoted(named)})"
+        )
+    for v in sorted(named):
+        outer = [w for w in named if v.startswith(w + "/")]
+        if outer:
+            reasons.append(
+                f"{vehicle_topic(v, sorted(named[v])[0])} is nested under vehicle "
+                f"{outer[0]!r}'s namespace"
+            )
+    stepless = [
+        v
+        for v in named
+        if _EGO not in named[v]
+        or not len((log.topics.get(vehicle_topic(v, _EGO)) or {}).get("t", ()))
+    ]
+    for v in sorted(stepless):
+        reasons.append(
+            f"vehicle {v!r} has {vehicle_topic(v, sorted(named[v])[0])} messages but no "
+            f"{vehicle_topic(v, _EGO)} messages: no steps"
+        )
+    every = set().union(*named.values()) & set(_EVERY_STEP) if named else set()
+    leaderless = []
+    platoon = isinstance(config, dict) and config.get("platoon") is not None
+    for v in sorted(set(named) - set(stepless)):
+        has = named[v]
+        for topic in sorted(every - has):
+            reasons.append(f"vehicle {v!r} has no {vehicle_topic(v, topic)} messages (others do)")
+        n_ego = log.counts.get(vehicle_topic(v, _EGO), 0)
+        for topic in sorted(every & has - {_EGO}):
+            n = log.counts.get(vehicle_topic(v, topic), 0)
+            if n != n_ego:
+                reasons.append(
+                    f"vehicle {v!r} has {n} {vehicle_topic(v, topic)} messages and {n_ego} "
+                    f"{vehicle_topic(v, _EGO)} messages"
+                )
+        if _GAP not in has and _LEAD in has:
+            reasons.append(
+                f"vehicle {v!r} has {vehicle_topic(v, _LEAD)} but no "
+                f"{vehicle_topic(v, _GAP)} messages"
+            )
+        elif _GAP not in has and platoon:
+            reasons.append(
+                f"vehicle {v!r} has no {vehicle_topic(v, _GAP)} messages, yet every follower "
+                "of an analytic platoon has a lead"
+            )
+        elif _GAP not in has:
+            leaderless.append(v)
+    names = set(named)
+    for e in log.events:
+        detail = e.get("detail")
+        if not isinstance(detail, dict) or "vehicle" not in detail:
+            continue
+        kind = e.get("kind")
+        about = kind in _VEHICLE_EVENTS or (kind == "warning" and "reason" in detail)
+        who = detail["vehicle"]
+        if about and (not isinstance(who, str) or who not in names):
+            reasons.append(
+                f"a {kind} event at t={float(e['t']):.3f} s names vehicle {who!r}, which the "
+                "log does not have"
+                + (f" (its vehicles: {', '.join(sorted(names))})" if names else "")
+            )
+        elif about and who in leaderless and kind in ("violation", "collision"):
+            reasons.append(
+                f"a {kind} event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
+                "never had a lead"
+            )
+    order = [v for v in (listed or ()) if v in named]
 
     def front_first(vehicle: str) -> tuple[float, str]:
-        x = np.asarray(log.topics[vehicle_topic(vehicle, _EGO)].get("x", ()), dtype=float)
+        ego = log.topics.get(vehicle_topic(vehicle, _EGO)) or {}
+        x = np.asarray(ego.get("x", ()), dtype=float)
         first = x[np.isfinite(x)][:1]
         return (-float(first[0]) if first.size else np.inf, vehicle)
 
-    return listed + sorted(set(named) - set(listed), key=front_first)
+    order += sorted(set(named) - set(order), key=front_first)
+    return LogVehicles(
+        names=tuple(order),
+        leaderless=tuple(v for v in order if v in leaderless),
+        stepless=tuple(v for v in order if v in stepless),
+        top_level=bool(top),
+        unjudged=tuple(dict.fromkeys(reasons)),
+    )
+
+
+def view_vehicles(log: Any) -> list[str]:
+    """:func:`log_vehicles`' names for the views (plot, export, layout); [] for one follower.
+
+    Raises :class:`LogError` for a vehicle with per-step messages but none on its
+    ``ego/state`` (the topic whose times are the vehicle's steps).
+    """
+    found = log_vehicles(log)
+    if found.stepless:
+        v = found.stepless[0]
+        shown = next(t for t in sorted(log.counts) if t.startswith(f"/{v}/") and log.counts[t])
+        raise LogError(
+            f"{log.path.name} has {shown} messages but no "
+            f"{vehicle_topic(v, _EGO)} messages: vehicle {v!r} has no steps"
+        )
+    return list(found.names)
+
+
+def _vehicle_of(event: dict[str, Any]) -> Any:
+    detail = event.get("detail")
+    return detail.get("vehicle") if isinstance(detail, dict) else None
+
+
+def _own_end(events: list[dict[str, Any]], name: str) -> list[dict[str, Any]]:
+    """The events of vehicle ``name``'s view, its arrival (if any) as its ``end`` event.
+
+    A vehicle that reached its route's end (a ``warning`` with ``reason`` ``ego_arrived``
+    naming it) ended its own stream there: that is its end, in place of the run's (when
+    the run has one that ended it as configured), so that it is judged over its stream.
+    """
+    arrived = [
+        e for e in events
+        if e.get("kind") == "warning" and _vehicle_of(e) == name
+        and e["detail"].get("reason") == _STREAM_END
+    ]  # fmt: skip
+    if not arrived:
+        return events
+    ends = [e for e in events if e.get("kind") == "end"]
+    reason = _reason(ends[0]) if len(ends) == 1 else None
+    if reason not in JUDGEABLE_END_REASONS:
+        return events  # no end, several, or one that makes the run unjudgeable: as it is
+    own = [
+        {"t": e["t"], "kind": "end", "detail": {"reason": _STREAM_END, "vehicle": name}}
+        for e in arrived
+    ]
+    return [e for e in events if e.get("kind") != "end"] + own
+
+
+def _reason(end: dict[str, Any]) -> Any:
+    detail = end.get("detail")
+    return detail.get("reason") if isinstance(detail, dict) else None
+
+
+def vehicle_log(log: Any, name: str | None) -> VehicleLog:
+    """Vehicle ``name``'s part of a log of many, as a single-follower log.
+
+    Its per-step topics without the ``/{name}`` prefix (``name`` None: the top-level
+    ones), ``/scene`` and ``/events`` (the run's), and the events that
+    carry no vehicle or this one; a vehicle that arrived ends there (its arrival is its
+    ``end`` event).
+    """
+    own = set(_PER_STEP) if name is None else {vehicle_topic(name, t) for t in _PER_STEP}
+    cut = 0 if name is None else len(name) + 1
+
+    def mine(topic: str) -> str | None:
+        if topic in own:
+            return topic[cut:]
+        return topic if topic in ("/scene", "/events") else None
+
+    topics = {k: v for t, v in log.topics.items() if (k := mine(t)) is not None}
+    counts = {k: v for t, v in log.counts.items() if (k := mine(t)) is not None}
+    events = [e for e in log.events if _vehicle_of(e) in (None, name)]
+    if name is not None:
+        events = _own_end(events, name)
+    fields = {f.name: getattr(log, f.name) for f in dataclasses.fields(Log)}
+    fields.update(topics=topics, counts=counts, events=events)
+    return VehicleLog(**fields, vehicle=name or "")
 
 
 def one_vehicle(log: Any, vehicle: str, vehicles: list[str] | None = None) -> Any:
@@ -73,7 +367,7 @@ def one_vehicle(log: Any, vehicle: str, vehicles: list[str] | None = None) -> An
     Raises :class:`ConfigError` when ``log`` has no such vehicle (or is a
     single-follower log).
     """
-    vehicles = log_vehicles(log) if vehicles is None else vehicles
+    vehicles = view_vehicles(log) if vehicles is None else vehicles
     if not vehicles:
         raise ConfigError(
             f"vehicle must name a vehicle of a platoon log, got vehicle={vehicle!r} "

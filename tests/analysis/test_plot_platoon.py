@@ -13,7 +13,7 @@ from platoon_logs import platoon_log, raw_topics, rewrite
 
 from bas_acc.analysis import summarize
 from bas_acc.analysis.plot import plot_logs, position_colors, string_figure
-from bas_acc.analysis.vehicles import log_vehicles
+from bas_acc.analysis.vehicles import view_vehicles
 from bas_acc.log import read_log
 
 TAU = 1.8  # [s] the runs' τ_d
@@ -47,15 +47,15 @@ def test_two_platoons_side_by_side_in_position_colours(cli, logs, tmp_path):
     for color in position_colors(4):  # every vehicle's lines and markers are drawn
         assert near(two, color) > 400, color
     read = [read_log(p) for p in logs]
-    one = string_figure(read[:1], [log_vehicles(read[0])], None).get_size_inches()
-    both = string_figure(read, [log_vehicles(r) for r in read], None).get_size_inches()
+    one = string_figure(read[:1], [view_vehicles(read[0])], None).get_size_inches()
+    both = string_figure(read, [view_vehicles(r) for r in read], None).get_size_inches()
     assert two.shape[:2] == (round(both[1] * 120), round(both[0] * 120))  # dpi 120
     assert both[1] == one[1] and both[0] > 1.7 * one[0]  # a column per log
 
 
 def test_min_h_per_vehicle_is_D_minus_tau_v_from_the_raw_log(logs):
     log = read_log(logs[1])
-    fig = string_figure([log], [log_vehicles(log)], None)
+    fig = string_figure([log], [view_vehicles(log)], None)
     (ax,) = [a for a in fig.axes if a.get_ylabel() == "min h [m]"]
     drawn = ax.collections[0].get_offsets()
     raw = raw_topics(logs[1])
@@ -87,8 +87,8 @@ def test_vehicles_with_any_names_are_drawn_front_to_back(logs, tmp_path):
         return t
 
     log = read_log(rewrite(logs[0], tmp_path / "ids.mcap", topic))
-    assert log_vehicles(log) == ["zed", "veh.2", "a", "m m"]
-    fig = string_figure([log], [log_vehicles(log)], None)
+    assert view_vehicles(log) == ["zed", "veh.2", "a", "m m"]
+    fig = string_figure([log], [view_vehicles(log)], None)
     (bar,) = [a for a in fig.axes if a.get_ylabel().startswith("position")]
     assert [t.get_text() for t in bar.get_yticklabels()] == ["zed", "veh.2", "a", "m m"]
 
