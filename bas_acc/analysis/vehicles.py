@@ -71,6 +71,7 @@ class LogVehicles:
     single-follower log). ``leaderless``: those with steps but never a lead (no
     ``lead/state`` nor ``acc/gap`` message: nothing to judge; reported, not judged).
     ``stepless``: those with per-step messages but no ``ego/state`` (no steps).
+    ``judged``: those a check judges (steps and gap messages).
     ``top_level``: the log has top-level per-step messages (``/ego/state``, ...).
     ``unjudged``: one phrase per disagreement between the metadata, the topics and the
     events (a log with any cannot be certified).
@@ -79,14 +80,9 @@ class LogVehicles:
     names: tuple[str, ...] = ()
     leaderless: tuple[str, ...] = ()
     stepless: tuple[str, ...] = ()
+    judged: tuple[str, ...] = ()
     top_level: bool = False
     unjudged: tuple[str, ...] = ()
-
-    @property
-    def judged(self) -> tuple[str, ...]:
-        """The vehicles a check judges: with steps and a lead (all but the two above)."""
-        skip = set(self.leaderless) | set(self.stepless)
-        return tuple(n for n in self.names if n not in skip)
 
     @property
     def many(self) -> bool:
@@ -159,9 +155,11 @@ def log_vehicles(log: Any) -> LogVehicles:
     disagreement is a reason in ``unjudged``: a vehicle listed without messages or with
     messages but not listed (renamed, extra), listed twice, a ``platoon`` count that
     disagrees, a namespace nested under another vehicle's, a vehicle that misses a
-    per-step topic the others have or has a lead but no gap (or, in an analytic
-    platoon, where every follower has a lead, no lead at all), a top-level stream
-    beside the namespaces, an event naming a vehicle the log does not have. A
+    per-step topic the others have or has a lead but no gap (or, in the analytic
+    world, where every follower has a lead, no lead at all), a top-level stream
+    beside the namespaces, an event naming a vehicle the log does not have (or a
+    violation or collision of one that never had a lead), an ``end`` event that
+    counts other than the namespaces. A
     :class:`VehicleLog` (one vehicle's part) is a single-follower log.
     """
     if isinstance(log, VehicleLog):
@@ -221,7 +219,10 @@ def log_vehicles(log: Any) -> LogVehicles:
         )
     every = set().union(*named.values()) & set(_EVERY_STEP) if named else set()
     leaderless = []
-    platoon = isinstance(config, dict) and config.get("platoon") is not None
+    # the analytic world (a platoon of it): every follower has a lead at every step
+    platoon = isinstance(config, dict) and (
+        config.get("platoon") is not None or config.get("world") == "analytic"
+    )
     for v in sorted(set(named) - set(stepless)):
         has = named[v]
         for topic in sorted(every - has):
@@ -242,7 +243,7 @@ def log_vehicles(log: Any) -> LogVehicles:
         elif _GAP not in has and platoon:
             reasons.append(
                 f"vehicle {v!r} has no {vehicle_topic(v, _GAP)} messages, yet every follower "
-                "of an analytic platoon has a lead"
+                "in the analytic world has a lead"
             )
         elif _GAP not in has:
             leaderless.append(v)
@@ -265,6 +266,13 @@ def log_vehicles(log: Any) -> LogVehicles:
                 f"a {kind} event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
                 "never had a lead"
             )
+    ends = [e for e in log.events if e.get("kind") == "end" and isinstance(e.get("detail"), dict)]
+    counted = ends[-1]["detail"].get("vehicles") if ends else None
+    if named and isinstance(counted, int) and counted != len(named):
+        reasons.append(
+            f"the end event counts {counted} controlled vehicles, the log has {len(named)} "
+            f"({', '.join(sorted(named))})"
+        )
     order = [v for v in (listed or ()) if v in named]
 
     def front_first(vehicle: str) -> tuple[float, str]:
@@ -278,6 +286,7 @@ def log_vehicles(log: Any) -> LogVehicles:
         names=tuple(order),
         leaderless=tuple(v for v in order if v in leaderless),
         stepless=tuple(v for v in order if v in stepless),
+        judged=tuple(v for v in order if v not in stepless and _GAP in named[v]),
         top_level=bool(top),
         unjudged=tuple(dict.fromkeys(reasons)),
     )
