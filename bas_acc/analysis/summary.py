@@ -153,12 +153,17 @@ def _summarize_one(
     traffic = traffic_of(log)
     if traffic is not None:  # every vehicle of the network (worlds that report it)
         out["traffic"] = traffic
-    ends = [e for e in log.events if e.get("kind") == "end"]
-    reason = ends[-1]["detail"].get("reason") if ends else None
-    out["end_reason"] = None if reason is None else str(reason)
+    out["end_reason"] = _end_reason(log)
     out["truncated"] = bool(log.truncated)
     out["config"] = config
     return out
+
+
+def _end_reason(log: Any) -> str | None:
+    """The run's end reason (its last ``end`` event's), None without one."""
+    ends = [e for e in log.events if e.get("kind") == "end"]
+    reason = ends[-1]["detail"].get("reason") if ends else None
+    return None if reason is None else str(reason)
 
 
 _PER_RUN = ("duration_s", "topics", "tau_d_s", "end_reason", "truncated", "config")
@@ -212,5 +217,6 @@ def _summarize_platoon(
     traffic = traffic_of(log)
     if traffic is not None:
         out["traffic"] = traffic
-    out.update({k: first[k] for k in ("end_reason", "truncated", "config")})
+    out.update({k: first[k] for k in ("truncated", "config")})
+    out["end_reason"] = _end_reason(log)  # the run's, not the first vehicle's (it may arrive)
     return out

@@ -46,8 +46,6 @@ _NAMESPACED = re.compile(
     r"^/(?P<vehicle>.+?)(?P<topic>" + "|".join(re.escape(t) for t in _PER_STEP) + r")$"
 )
 _EGO, _GAP, _LEAD = "/ego/state", "/acc/gap", "/lead/state"
-#: events about one controlled vehicle: the vehicle they name must be one of the log's
-_VEHICLE_EVENTS = frozenset({"violation", "collision", "lead_changed"})
 _STREAM_END = "ego_arrived"  # a warning with this reason: the vehicle reached its route's end
 
 
@@ -157,9 +155,9 @@ def log_vehicles(log: Any) -> LogVehicles:
     disagrees, a namespace nested under another vehicle's, a vehicle that misses a
     per-step topic the others have or has a lead but no gap (or, in the analytic
     world, where every follower has a lead, no lead at all), a top-level stream
-    beside the namespaces, an event naming a vehicle the log does not have (or a
-    violation or collision of one that never had a lead), an ``end`` event that
-    counts other than the namespaces. A
+    beside the namespaces, an event naming a vehicle the log does not have (but the
+    simulator's warnings, about any car) or a violation or collision of one that never
+    had a lead, an ``end`` event that counts other than the namespaces. A
     :class:`VehicleLog` (one vehicle's part) is a single-follower log.
     """
     if isinstance(log, VehicleLog):
@@ -253,18 +251,25 @@ def log_vehicles(log: Any) -> LogVehicles:
         if not isinstance(detail, dict) or "vehicle" not in detail:
             continue
         kind = e.get("kind")
-        about = kind in _VEHICLE_EVENTS or (kind == "warning" and "reason" in detail)
+        # a warning without a reason is the simulator's, about any car of the traffic
+        about = kind != "warning" or "reason" in detail
         who = detail["vehicle"]
         if about and (not isinstance(who, str) or who not in names):
             reasons.append(
-                f"a {kind} event at t={float(e['t']):.3f} s names vehicle {who!r}, which the "
+                f"{'an' if str(kind)[:1] in 'aeiou' else 'a'} {kind} event at "
+                f"t={float(e['t']):.3f} s names vehicle {who!r}, which the "
                 "log does not have"
                 + (f" (its vehicles: {', '.join(sorted(names))})" if names else "")
             )
-        elif about and who in leaderless and kind in ("violation", "collision"):
+        elif who in leaderless and kind == "violation":
             reasons.append(
-                f"a {kind} event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
+                f"a violation event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
                 "never had a lead"
+            )
+        elif who in leaderless and kind == "collision":
+            reasons.append(
+                f"a collision event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
+                "had no leader: its headway cannot be judged"
             )
     ends = [e for e in log.events if e.get("kind") == "end" and isinstance(e.get("detail"), dict)]
     counted = ends[-1]["detail"].get("vehicles") if ends else None

@@ -196,6 +196,9 @@ MISMATCHES: list[tuple[str, dict[str, Any], str]] = [
         ev[-1]]},
      "a violation event at t=1.000 s names vehicle 'g1', which the log does not have "
      "(its vehicles: f1, f2, f3)"),
+    ("an error names g1", {"events": lambda ev: ev[:-1] + [
+        {"t": 1.0, "kind": "error", "detail": {"vehicle": "g1", "message": "x"}}, ev[-1]]},
+     "an error event at t=1.000 s names vehicle 'g1'"),
     ("the end counts 4 vehicles", {"events": lambda ev: ev[:-1] + [
         {**ev[-1], "detail": {**ev[-1]["detail"], "vehicles": 4}}]},
      "the end event counts 4 controlled vehicles, the log has 3 (f1, f2, f3)"),
@@ -277,6 +280,8 @@ def test_a_vehicle_that_arrives_is_judged_over_its_own_stream(cli, arrived):
     assert (_h(arrived, "f1") > 0).all() and (_h(arrived, "f2") > 0).all()
     res = cli("check", arrived)
     assert res.exit_code == 0, res.output
+    summary = json.loads(cli("inspect", "--json", arrived).stdout)
+    assert summary["verdict"] == "pass" and summary["end_reason"] == "duration"  # the run's
     assert re.fullmatch(re.escape(f"PASS {arrived} min_h=") + r"\d+\.\d{3}m vehicles=2",
                         res.stdout.strip())  # fmt: skip
 
@@ -345,7 +350,8 @@ def test_a_collision_of_a_car_without_a_leader_or_no_car_with_one_is_unjudged(fr
                     events=lambda ev: ev[:-1] + [crash, ev[-1]])  # fmt: skip
     code, line = check(path)
     assert code != 0
-    assert "a collision event at t=1.000 s names vehicle 'lead', which never had a lead" in line
+    reason = "a collision event at t=1.000 s names vehicle 'lead', which had no leader"
+    assert reason + ": its headway cannot be judged" in line
 
     def no_leads(t: str) -> list[str]:
         return [] if t.endswith(("/acc/gap", "/lead/state")) else [t]
