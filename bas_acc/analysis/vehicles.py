@@ -125,6 +125,7 @@ def _listed(config: Any, reasons: list[str]) -> list[str] | None:
         if twice:
             reasons.append(f"the run metadata lists vehicle {twice[0]!r} twice")
         listed = list(dict.fromkeys(listed))
+        _also_listed(config, listed, reasons)
     n = config.get("platoon")
     if n is None:
         return listed
@@ -140,6 +141,23 @@ def _listed(config: Any, reasons: list[str]) -> list[str] | None:
             f"{', '.join(listed) or 'none'}"
         )
     return followers if listed is None else listed
+
+
+def _also_listed(config: dict[str, Any], listed: list[str], reasons: list[str]) -> None:
+    """``ego`` (a list), the keys of ``vehicle_controllers`` and ``vehicle_vtypes``: ``vehicles``.
+
+    A SUMO run names its vehicles in each (in string order).
+    """
+    for key in ("ego", "vehicle_controllers", "vehicle_vtypes"):
+        value = config.get(key)
+        if isinstance(value, dict):
+            value = list(value)
+        if isinstance(value, list) and value != listed:
+            shown = ", ".join(map(str, value)) or "none"
+            reasons.append(
+                f"the run metadata's {key} ({shown}) and its vehicles "
+                f"({', '.join(listed) or 'none'}) disagree"
+            )
 
 
 def _quoted(names: Any) -> str:

@@ -474,3 +474,17 @@ def test_no_edit_of_a_failing_platoon_log_passes(base, tmp_path, edits):
     path = edit_log(base["failing"], tmp_path / "edited.mcap", **_compose(edits))
     code, line = check(path)
     assert code != 0, line
+
+
+def test_a_sumo_log_names_its_vehicles_four_times_and_all_must_agree(front_car, tmp_path):
+    """f8 dropped from the topics and from ``vehicles``: ``ego``, ``vehicle_controllers``,
+    ``vehicle_vtypes`` and the end's count still name or count it."""
+    path = edit_log(front_car, tmp_path / "no-f8.mcap", topics=prefixed("f8", None),
+                    config=lambda c: _drop_vehicle(c, "f8"))  # fmt: skip
+    code, line = check(path)
+    assert code == 2
+    rest = "f1, f2, f3, f4, f5, f6, f7, lead"
+    for key in ("ego", "vehicle_controllers", "vehicle_vtypes"):
+        assert f"the run metadata's {key} (f1, f2, f3, f4, f5, f6, f7, f8, lead) and its " \
+               f"vehicles ({rest}) disagree" in line  # fmt: skip
+    assert f"the end event counts 9 controlled vehicles, the log has 8 ({rest})" in line
