@@ -27,7 +27,7 @@ import numpy as np
 
 from bas_acc.errors import ConfigError, LogError
 from bas_acc.log.reader import Log
-from bas_acc.log.topics import JUDGEABLE_END_REASONS, TOPICS
+from bas_acc.log.topics import JUDGEABLE_END_REASONS, SCENE_TOPIC, TOPICS, TRAFFIC_TOPIC
 
 __all__ = [
     "LogVehicles",
@@ -45,6 +45,7 @@ _EVERY_STEP = tuple(name for name in _PER_STEP if TOPICS[name].only_if is None)
 _NAMESPACED = re.compile(
     r"^/(?P<vehicle>.+?)(?P<topic>" + "|".join(re.escape(t) for t in _PER_STEP) + r")$"
 )
+_RUN_TOPICS = frozenset({SCENE_TOPIC, TRAFFIC_TOPIC})
 _EGO, _GAP, _LEAD = "/ego/state", "/acc/gap", "/lead/state"
 _STREAM_END = "ego_arrived"  # a warning with this reason: the vehicle reached its route's end
 
@@ -94,10 +95,15 @@ def _names(value: Any) -> list[str] | None:
     return None
 
 
-def _shown(log: Any) -> tuple[dict[str, set[str]], list[str]]:
-    """Namespace → its per-step topics with messages; the top-level per-step topics."""
+def _shown(log: Any) -> tuple[dict[str, set[str]], list[str], list[str]]:
+    """Namespace → its per-step topics with messages; the top-level per-step topics; others.
+
+    The others are the topics with messages that are neither the run's own (``/events``,
+    ``/scene``, ...) nor a vehicle's per-step topic (``//ego/state``, ``/f1/events``).
+    """
     named: dict[str, set[str]] = {}
     top = []
+    others = []
     for topic, count in log.counts.items():
         if not count or topic.startswith("/foxglove"):
             continue
@@ -105,7 +111,9 @@ def _shown(log: Any) -> tuple[dict[str, set[str]], list[str]]:
             top.append(topic)
         elif m := _NAMESPACED.match(topic):
             named.setdefault(m["vehicle"], set()).add(m["topic"])
-    return named, top
+        elif topic not in TOPICS and topic not in _RUN_TOPICS:
+            others.append(topic)
+    return named, top, others
 
 
 def _listed(config: Any, reasons: list[str]) -> list[str] | None:
@@ -182,7 +190,7 @@ def log_vehicles(log: Any) -> LogVehicles:
         return LogVehicles(top_level=True)
     reasons: list[str] = []
     config = log.run_config
-    named, top = _shown(log)
+    named, top, others = _shown(log)
     listed = _listed(config, reasons)
     if listed is not None:
         missing = [v for v in listed if v not in named]
@@ -215,6 +223,11 @@ def log_vehicles(log: Any) -> LogVehicles:
             f"a top-level {sorted(top)[0]} stream beside the vehicles' namespaces "
             f"({_quoted(named)})"
         )
+    for topic in sorted(others):
+        owner = [v for v in named if topic.startswith(f"/{v}/")]
+        if owner or topic.endswith(_PER_STEP):
+            whose = f"under vehicle {owner[0]!r}'s namespace" if owner else "of no vehicle"
+            reasons.append(f"a {topic} topic {whose}, not one of its per-step topics")
     for v in sorted(named):
         outer = [w for w in named if v.startswith(w + "/")]
         if outer:

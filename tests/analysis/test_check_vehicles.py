@@ -191,6 +191,12 @@ MISMATCHES: list[tuple[str, dict[str, Any], str]] = [
     ("a top-level /ego/state", {"topics": lambda t: [t, "/ego/state"] if t == "/f1/ego/state"
                                 else [t]},
      "a top-level /ego/state stream beside the vehicles' namespaces (f1, f2, f3)"),
+    ("/events copied under /f1/", {"topics": lambda t: [t, "/f1/events"] if t == "/events"
+                                    else [t]},
+     "a /f1/events topic under vehicle 'f1''s namespace, not one of its per-step topics"),
+    ("an empty namespace", {"topics": lambda t: [t, "//ego/state"] if t == "/f1/ego/state"
+                            else [t]},
+     "a //ego/state topic of no vehicle, not one of its per-step topics"),
     ("an event names g1", {"events": lambda ev: ev[:-1] + [
         {"t": 1.0, "kind": "violation", "detail": {"vehicle": "g1", "state": "start"}},
         ev[-1]]},
