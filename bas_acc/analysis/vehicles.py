@@ -177,8 +177,9 @@ def log_vehicles(log: Any) -> LogVehicles:
 
     The vehicles are what the ``run`` metadata lists and what the topics show. Every
     disagreement is a reason in ``unjudged``: a vehicle listed without messages or with
-    messages but not listed (renamed, extra), listed twice, a ``platoon`` count that
-    disagrees, a namespace nested under another vehicle's, a vehicle that misses a
+    messages but not listed (renamed, extra), listed twice, a ``platoon`` count or a
+    SUMO run's other lists that disagree, a namespace nested under another vehicle's,
+    a topic under a namespace that is not a per-step one, a vehicle that misses a
     per-step topic the others have or has a lead but no gap (or, in the analytic
     world, where every follower has a lead, no lead at all), a top-level stream
     beside the namespaces, an event naming a vehicle the log does not have (but the
@@ -192,123 +193,11 @@ def log_vehicles(log: Any) -> LogVehicles:
     config = log.run_config
     named, top, others = _shown(log)
     listed = _listed(config, reasons)
-    if listed is not None:
-        missing = [v for v in listed if v not in named]
-        extra = [v for v in named if v not in listed]
-        if missing:
-            reasons.append(
-                f"the run metadata lists vehicle {missing[0]!r}, the log has no "
-                f"{vehicle_topic(missing[0], '/…')} messages"
-                + (
-                    f" ({len(missing)} vehicles missing: {_quoted(missing)})"
-                    if len(missing) > 1
-                    else ""
-                )
-            )
-        if extra:
-            reasons.append(
-                f"the log has {vehicle_topic(sorted(extra)[0], '/…')} messages, but "
-                f"{sorted(extra)[0]!r} is not a vehicle the run metadata lists ("
-                + (", ".join(listed) or "none")
-                + ")"
-                + (f"; {len(extra)} such namespaces: {_quoted(extra)}" if len(extra) > 1 else "")
-            )
-    elif named:
-        reasons.append(
-            f"the log has vehicle namespaces ({_quoted(named)}) but its run metadata lists "
-            "no vehicles"
-        )
-    if named and top:
-        reasons.append(
-            f"a top-level {sorted(top)[0]} stream beside the vehicles' namespaces "
-            f"({_quoted(named)})"
-        )
-    for topic in sorted(others):
-        owner = [v for v in named if topic.startswith(f"/{v}/")]
-        if owner or topic.endswith(_PER_STEP):
-            whose = f"under vehicle {owner[0]!r}'s namespace" if owner else "of no vehicle"
-            reasons.append(f"a {topic} topic {whose}, not one of its per-step topics")
-    for v in sorted(named):
-        outer = [w for w in named if v.startswith(w + "/")]
-        if outer:
-            reasons.append(
-                f"{vehicle_topic(v, sorted(named[v])[0])} is nested under vehicle "
-                f"{outer[0]!r}'s namespace"
-            )
-    stepless = [
-        v
-        for v in named
-        if _EGO not in named[v]
-        or not len((log.topics.get(vehicle_topic(v, _EGO)) or {}).get("t", ()))
-    ]
-    for v in sorted(stepless):
-        reasons.append(
-            f"vehicle {v!r} has {vehicle_topic(v, sorted(named[v])[0])} messages but no "
-            f"{vehicle_topic(v, _EGO)} messages: no steps"
-        )
-    every = set().union(*named.values()) & set(_EVERY_STEP) if named else set()
-    leaderless = []
-    # the analytic world (a platoon of it): every follower has a lead at every step
-    platoon = isinstance(config, dict) and (
-        config.get("platoon") is not None or config.get("world") == "analytic"
-    )
-    for v in sorted(set(named) - set(stepless)):
-        has = named[v]
-        for topic in sorted(every - has):
-            reasons.append(f"vehicle {v!r} has no {vehicle_topic(v, topic)} messages (others do)")
-        n_ego = log.counts.get(vehicle_topic(v, _EGO), 0)
-        for topic in sorted(every & has - {_EGO}):
-            n = log.counts.get(vehicle_topic(v, topic), 0)
-            if n != n_ego:
-                reasons.append(
-                    f"vehicle {v!r} has {n} {vehicle_topic(v, topic)} messages and {n_ego} "
-                    f"{vehicle_topic(v, _EGO)} messages"
-                )
-        if _GAP not in has and _LEAD in has:
-            reasons.append(
-                f"vehicle {v!r} has {vehicle_topic(v, _LEAD)} but no "
-                f"{vehicle_topic(v, _GAP)} messages"
-            )
-        elif _GAP not in has and platoon:
-            reasons.append(
-                f"vehicle {v!r} has no {vehicle_topic(v, _GAP)} messages, yet every follower "
-                "in the analytic world has a lead"
-            )
-        elif _GAP not in has:
-            leaderless.append(v)
-    names = set(named)
-    for e in log.events:
-        detail = e.get("detail")
-        if not isinstance(detail, dict) or "vehicle" not in detail:
-            continue
-        kind = e.get("kind")
-        # a warning without a reason is the simulator's, about any car of the traffic
-        about = kind != "warning" or "reason" in detail
-        who = detail["vehicle"]
-        if about and (not isinstance(who, str) or who not in names):
-            reasons.append(
-                f"{'an' if str(kind)[:1] in 'aeiou' else 'a'} {kind} event at "
-                f"t={float(e['t']):.3f} s names vehicle {who!r}, which the "
-                "log does not have"
-                + (f" (its vehicles: {', '.join(sorted(names))})" if names else "")
-            )
-        elif who in leaderless and kind == "violation":
-            reasons.append(
-                f"a violation event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
-                "never had a lead"
-            )
-        elif who in leaderless and kind == "collision":
-            reasons.append(
-                f"a collision event at t={float(e['t']):.3f} s names vehicle {who!r}, which "
-                "had no leader: its headway cannot be judged"
-            )
-    ends = [e for e in log.events if e.get("kind") == "end" and isinstance(e.get("detail"), dict)]
-    counted = ends[-1]["detail"].get("vehicles") if ends else None
-    if named and isinstance(counted, int) and counted != len(named):
-        reasons.append(
-            f"the end event counts {counted} controlled vehicles, the log has {len(named)} "
-            f"({', '.join(sorted(named))})"
-        )
+    reasons += _listed_reasons(listed, named)
+    reasons += _topic_reasons(named, top, others)
+    stepless, leaderless, data = _data_reasons(log, named)
+    reasons += data
+    reasons += _event_reasons(log.events, named, leaderless)
     order = [v for v in (listed or ()) if v in named]
 
     def front_first(vehicle: str) -> tuple[float, str]:
@@ -328,6 +217,140 @@ def log_vehicles(log: Any) -> LogVehicles:
     )
 
 
+def _listed_reasons(listed: list[str] | None, named: dict[str, set[str]]) -> list[str]:
+    """The metadata's vehicles against the namespaces: missing, extra, none listed."""
+    if listed is None:
+        if not named:
+            return []
+        return [
+            f"the log has vehicle namespaces ({_quoted(named)}) but its run metadata lists "
+            "no vehicles"
+        ]
+    out = []
+    missing = [v for v in listed if v not in named]
+    extra = sorted(v for v in named if v not in listed)
+    if missing:
+        more = f" ({len(missing)} vehicles missing: {_quoted(missing)})" if missing[1:] else ""
+        out.append(
+            f"the run metadata lists vehicle {missing[0]!r}, the log has no "
+            f"{vehicle_topic(missing[0], '/…')} messages{more}"
+        )
+    if extra:
+        more = f"; {len(extra)} such namespaces: {_quoted(extra)}" if extra[1:] else ""
+        out.append(
+            f"the log has {vehicle_topic(extra[0], '/…')} messages, but {extra[0]!r} is not a "
+            f"vehicle the run metadata lists ({', '.join(listed) or 'none'}){more}"
+        )
+    return out
+
+
+def _topic_reasons(named: dict[str, set[str]], top: list[str], others: list[str]) -> list[str]:
+    """A top-level stream beside namespaces, topics of no vehicle's, nested namespaces."""
+    out = []
+    if named and top:
+        out.append(
+            f"a top-level {sorted(top)[0]} stream beside the vehicles' namespaces "
+            f"({_quoted(named)})"
+        )
+    for topic in sorted(others):
+        owner = [v for v in named if topic.startswith(f"/{v}/")]
+        if owner or topic.endswith(_PER_STEP):
+            whose = f"under vehicle {owner[0]!r}'s namespace" if owner else "of no vehicle"
+            out.append(f"a {topic} topic {whose}, not one of its per-step topics")
+    for v in sorted(named):
+        outer = [w for w in named if v.startswith(w + "/")]
+        if outer:
+            out.append(
+                f"{vehicle_topic(v, sorted(named[v])[0])} is nested under vehicle "
+                f"{outer[0]!r}'s namespace"
+            )
+    return out
+
+
+def _data_reasons(log: Any, named: dict[str, set[str]]) -> tuple[list[str], list[str], list[str]]:
+    """The vehicles without steps, those without a leader, and what each vehicle's data lacks.
+
+    Every vehicle has the per-step topics the others have, as many messages of each
+    as of its ``ego/state``, and a gap wherever it has a lead; one with neither never
+    had a leader (in the analytic world that cannot be: every follower has a lead).
+    """
+    out = []
+    stepless = [
+        v
+        for v in sorted(named)
+        if not len((log.topics.get(vehicle_topic(v, _EGO)) or {}).get("t", ()))
+    ]
+    for v in stepless:
+        out.append(
+            f"vehicle {v!r} has {vehicle_topic(v, sorted(named[v])[0])} messages but no "
+            f"{vehicle_topic(v, _EGO)} messages: no steps"
+        )
+    every = set().union(*named.values()) & set(_EVERY_STEP) if named else set()
+    config = log.run_config if isinstance(log.run_config, dict) else {}
+    analytic = config.get("platoon") is not None or config.get("world") == "analytic"
+    leaderless = []
+    for v in sorted(set(named) - set(stepless)):
+        has = named[v]
+        out += [f"vehicle {v!r} has no {vehicle_topic(v, t)} messages (others do)"
+                for t in sorted(every - has)]  # fmt: skip
+        n_ego = log.counts.get(vehicle_topic(v, _EGO), 0)
+        for topic in sorted(every & has - {_EGO}):
+            n = log.counts.get(vehicle_topic(v, topic), 0)
+            if n != n_ego:
+                out.append(
+                    f"vehicle {v!r} has {n} {vehicle_topic(v, topic)} messages and {n_ego} "
+                    f"{vehicle_topic(v, _EGO)} messages"
+                )
+        gap = vehicle_topic(v, _GAP)
+        if _GAP not in has and _LEAD in has:
+            out.append(f"vehicle {v!r} has {vehicle_topic(v, _LEAD)} but no {gap} messages")
+        elif _GAP not in has and analytic:
+            out.append(
+                f"vehicle {v!r} has no {gap} messages, yet every follower in the analytic "
+                "world has a lead"
+            )
+        elif _GAP not in has:
+            leaderless.append(v)
+    return stepless, leaderless, out
+
+
+def _event_reasons(
+    events: list[dict[str, Any]], named: dict[str, set[str]], leaderless: list[str]
+) -> list[str]:
+    """Events naming a vehicle the log lacks (or without a leader), an end counting others."""
+    out = []
+    for e in events:
+        detail = e.get("detail")
+        if not isinstance(detail, dict) or "vehicle" not in detail:
+            continue
+        kind, who, at = e.get("kind"), detail["vehicle"], f"t={float(e['t']):.3f} s"
+        # a warning without a reason is the simulator's, about any car of the traffic
+        if (kind != "warning" or "reason" in detail) and (
+            not isinstance(who, str) or who not in named
+        ):
+            article = "an" if str(kind)[:1] in "aeiou" else "a"
+            its = f" (its vehicles: {', '.join(sorted(named))})" if named else ""
+            out.append(
+                f"{article} {kind} event at {at} names vehicle {who!r}, which the log does "
+                f"not have{its}"
+            )
+        elif who in leaderless and kind == "violation":
+            out.append(f"a violation event at {at} names vehicle {who!r}, which never had a lead")
+        elif who in leaderless and kind == "collision":
+            out.append(
+                f"a collision event at {at} names vehicle {who!r}, which had no leader: its "
+                "headway cannot be judged"
+            )
+    ends = [e for e in events if e.get("kind") == "end" and isinstance(e.get("detail"), dict)]
+    counted = ends[-1]["detail"].get("vehicles") if ends else None
+    if named and isinstance(counted, int) and counted != len(named):
+        out.append(
+            f"the end event counts {counted} controlled vehicles, the log has {len(named)} "
+            f"({', '.join(sorted(named))})"
+        )
+    return out
+
+
 def view_vehicles(log: Any) -> list[str]:
     """:func:`log_vehicles`' names for the views (plot, export, layout); [] for one follower.
 
@@ -337,7 +360,7 @@ def view_vehicles(log: Any) -> list[str]:
     found = log_vehicles(log)
     if found.stepless:
         v = found.stepless[0]
-        shown = next(t for t in sorted(log.counts) if t.startswith(f"/{v}/") and log.counts[t])
+        shown = vehicle_topic(v, sorted(_shown(log)[0][v])[0])
         raise LogError(
             f"{log.path.name} has {shown} messages but no "
             f"{vehicle_topic(v, _EGO)} messages: vehicle {v!r} has no steps"
