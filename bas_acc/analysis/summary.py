@@ -80,9 +80,12 @@ def summarize(
 
     if tau_d is None:
         tau_d = run_tau(log, DEFAULT_TAU_D)
-    vehicles = list(log_vehicles(log).names)
-    if vehicles:
-        return _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
+    found = log_vehicles(log)
+    if found.names:
+        out = _summarize_platoon(log, list(found.names), tau_d, ttc_star=ttc_star,
+                                 iso15622=iso15622)  # fmt: skip
+        out["without_leader"] = list(found.leaderless)  # reported, not judged
+        return out
     return _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
 
 

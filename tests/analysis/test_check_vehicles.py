@@ -348,6 +348,7 @@ def test_a_controlled_car_without_a_leader_is_reported_and_the_others_judged(cli
     summary = json.loads(res.stdout)
     assert summary["verdict"] == "pass" and list(summary["vehicles"])[-1] == "lead"
     assert summary["vehicles"]["lead"]["min_h_m"] is None
+    assert summary["without_leader"] == ["lead"]
 
 
 def test_a_collision_of_a_car_without_a_leader_or_no_car_with_one_is_unjudged(front_car, tmp_path):
