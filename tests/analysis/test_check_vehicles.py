@@ -292,6 +292,21 @@ def test_a_vehicle_that_arrives_is_judged_over_its_own_stream(cli, arrived):
                         res.stdout.strip())  # fmt: skip
 
 
+def test_a_vehicle_that_left_otherwise_stays_unjudged(arrived, tmp_path):
+    """The same log with f1's arrival turned into ``ego_left`` (removed, teleported)."""
+
+    def left(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [{**e, "detail": {**e["detail"], "reason": "ego_left"}}
+                if e["kind"] == "warning" and e["detail"].get("vehicle") == "f1" else e
+                for e in events]  # fmt: skip
+
+    path = edit_log(arrived, tmp_path / "left.mcap", events=left)
+    code, line = check(path)
+    assert code == 2
+    assert re.search(r"f1: the end event is at t=8\.000 s, the steps end at t=\d\.\d{3} s", line)
+    assert "f2:" not in line
+
+
 def test_an_arrival_its_stream_contradicts_is_unjudged(base, tmp_path):
     """f3 'arrives' at 1 s in its events while its steps run on to 2 s."""
     arrival = {
