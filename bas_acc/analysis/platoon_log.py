@@ -275,7 +275,7 @@ def check_platoon(log: Any, vehicles: LogVehicles, check_one: Any, *, tau_d: flo
     """
 
     def judge(name: str | None) -> Any:
-        view = vehicle_log(log, name)
+        view = vehicle_log(log, name, own_end=True)
         return check_one(view, tau_d, min_gap=min_gap, grace=grace, **standards)
 
     top = vehicles.top_level and (

@@ -403,13 +403,13 @@ def _reason(end: dict[str, Any]) -> Any:
     return detail.get("reason") if isinstance(detail, dict) else None
 
 
-def vehicle_log(log: Any, name: str | None) -> VehicleLog:
+def vehicle_log(log: Any, name: str | None, *, own_end: bool = False) -> VehicleLog:
     """Vehicle ``name``'s part of a log of many, as a single-follower log.
 
     Its per-step topics without the ``/{name}`` prefix (``name`` None: the top-level
-    ones), ``/scene`` and ``/events`` (the run's), and the events that
-    carry no vehicle or this one; a vehicle that arrived ends there (its arrival is its
-    ``end`` event).
+    ones), ``/scene`` and ``/events`` (the run's), and the events that carry no vehicle
+    or this one, as logged. With ``own_end`` (to judge it over its own stream) a vehicle
+    that arrived ends there: its arrival is its ``end`` event.
     """
     own = set(_PER_STEP) if name is None else {vehicle_topic(name, t) for t in _PER_STEP}
     cut = 0 if name is None else len(name) + 1
@@ -422,7 +422,7 @@ def vehicle_log(log: Any, name: str | None) -> VehicleLog:
     topics = {k: v for t, v in log.topics.items() if (k := mine(t)) is not None}
     counts = {k: v for t, v in log.counts.items() if (k := mine(t)) is not None}
     events = [e for e in log.events if _vehicle_of(e) in (None, name)]
-    if name is not None:
+    if name is not None and own_end:
         events = _own_end(events, name)
     fields = {f.name: getattr(log, f.name) for f in dataclasses.fields(Log)}
     fields.update(topics=topics, counts=counts, events=events)

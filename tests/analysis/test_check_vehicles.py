@@ -292,6 +292,18 @@ def test_a_vehicle_that_arrives_is_judged_over_its_own_stream(cli, arrived):
                         res.stdout.strip())  # fmt: skip
 
 
+def test_the_views_of_an_arrived_vehicle_keep_the_events_as_logged(cli, arrived, tmp_path):
+    """Only the judging ends f1 at its arrival: ``export --vehicle f1`` writes the run's end."""
+    import csv
+
+    res = cli("export", arrived, "--vehicle", "f1", "-o", tmp_path / "f1.csv")
+    assert res.exit_code == 0, res.output
+    with (tmp_path / "f1.events.csv").open() as f:
+        rows = [(r["kind"], json.loads(r["detail"])) for r in csv.DictReader(f)]
+    assert [k for k, _ in rows] == ["warning", "end"]
+    assert rows[1][1] == {"reason": "duration", "steps": 800, "vehicles": 2}
+
+
 def test_a_vehicle_that_left_otherwise_stays_unjudged(arrived, tmp_path):
     """The same log with f1's arrival turned into ``ego_left`` (removed, teleported)."""
 
