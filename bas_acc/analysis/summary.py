@@ -80,12 +80,9 @@ def summarize(
 
     if tau_d is None:
         tau_d = run_tau(log, DEFAULT_TAU_D)
-    found = log_vehicles(log)
-    if found.names:
-        out = _summarize_platoon(log, list(found.names), tau_d, ttc_star=ttc_star,
-                                 iso15622=iso15622)  # fmt: skip
-        out["without_leader"] = list(found.leaderless)  # reported, not judged
-        return out
+    vehicles = list(log_vehicles(log).names)
+    if vehicles:
+        return _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
     return _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
 
 
@@ -156,17 +153,12 @@ def _summarize_one(
     traffic = traffic_of(log)
     if traffic is not None:  # every vehicle of the network (worlds that report it)
         out["traffic"] = traffic
-    out["end_reason"] = _end_reason(log)
+    ends = [e for e in log.events if e.get("kind") == "end"]
+    reason = ends[-1]["detail"].get("reason") if ends else None
+    out["end_reason"] = None if reason is None else str(reason)
     out["truncated"] = bool(log.truncated)
     out["config"] = config
     return out
-
-
-def _end_reason(log: Any) -> str | None:
-    """The run's end reason (its last ``end`` event's), None without one."""
-    ends = [e for e in log.events if e.get("kind") == "end"]
-    reason = ends[-1]["detail"].get("reason") if ends else None
-    return None if reason is None else str(reason)
 
 
 _PER_RUN = ("duration_s", "topics", "tau_d_s", "end_reason", "truncated", "config")
@@ -187,7 +179,7 @@ def _summarize_platoon(
     they belong to (``min_h_m_vehicle``, ...).
     """
     from bas_acc.analysis.platoon_log import string_summary
-    from bas_acc.analysis.vehicles import vehicle_log
+    from bas_acc.analysis.vehicles import log_vehicles, vehicle_log
 
     per = {}
     for name in vehicles:
@@ -220,6 +212,6 @@ def _summarize_platoon(
     traffic = traffic_of(log)
     if traffic is not None:
         out["traffic"] = traffic
-    out.update({k: first[k] for k in ("truncated", "config")})
-    out["end_reason"] = _end_reason(log)  # the run's, not the first vehicle's (it may arrive)
+    out.update({k: first[k] for k in ("end_reason", "truncated", "config")})
+    out["without_leader"] = list(log_vehicles(log).leaderless)  # reported, not judged
     return out
