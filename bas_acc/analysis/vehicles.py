@@ -377,8 +377,10 @@ def _own_end(events: list[dict[str, Any]], name: str) -> list[dict[str, Any]]:
     """The events of vehicle ``name``'s view, its arrival (if any) as its ``end`` event.
 
     A vehicle that reached its route's end (a ``warning`` with ``reason`` ``ego_arrived``
-    naming it) ended its own stream there: that is its end, in place of the run's (when
-    the run has one that ended it as configured), so that it is judged over its stream.
+    naming it) ended its own stream there: that warning becomes its end, in place of the
+    run's (when the run has one that ended it as configured), and the run's events from
+    then on that name no vehicle are left out (they happened after it left), so that it
+    is judged over its stream.
     """
     arrived = [
         e for e in events
@@ -394,8 +396,14 @@ def _own_end(events: list[dict[str, Any]], name: str) -> list[dict[str, Any]]:
     own = [
         {"t": e["t"], "kind": "end", "detail": {"reason": _STREAM_END, "vehicle": name}}
         for e in arrived
-    ]
-    return [e for e in events if e.get("kind") != "end"] + own
+    ]  # each (twice is two ends: unjudged)
+    left = min(float(e["t"]) for e in arrived)
+    kept = [
+        e for e in events
+        if e.get("kind") != "end" and all(e is not a for a in arrived)
+        and (float(e["t"]) < left or _vehicle_of(e) == name)  # its own, later: evidence
+    ]  # fmt: skip
+    return sorted(kept + own, key=lambda e: float(e["t"]))
 
 
 def _reason(end: dict[str, Any]) -> Any:
