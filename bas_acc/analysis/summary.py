@@ -82,11 +82,11 @@ def summarize(
     ``fail``, ``unjudged``) and ``unjudgeable_reasons`` are ``bas-acc check``'s
     (without its options) with the same τ_d.
     """
-    from bas_acc.analysis.platoon_log import platoon_vehicles
+    from bas_acc.analysis.vehicles import log_vehicles
 
     if tau_d is None:
         tau_d = run_tau(log, DEFAULT_TAU_D)
-    vehicles = platoon_vehicles(log)
+    vehicles = list(log_vehicles(log).names)
     if vehicles:
         out = _summarize_platoon(log, vehicles, tau_d, ttc_star=ttc_star, iso15622=iso15622)
     else:
@@ -196,7 +196,8 @@ def _summarize_platoon(
     violations summed, the largest ``max_abs_z`` and acceleration), with the vehicle
     they belong to (``min_h_m_vehicle``, ...).
     """
-    from bas_acc.analysis.platoon_log import string_summary, vehicle_log
+    from bas_acc.analysis.platoon_log import string_summary
+    from bas_acc.analysis.vehicles import log_vehicles, vehicle_log
 
     per = {}
     for name in vehicles:
@@ -230,4 +231,5 @@ def _summarize_platoon(
     if traffic is not None:
         out["traffic"] = traffic
     out.update({k: first[k] for k in ("end_reason", "truncated", "config")})
+    out["without_leader"] = list(log_vehicles(log).leaderless)  # reported, not judged
     return out
