@@ -20,8 +20,14 @@ def test_import_loads_no_heavy_dependency(module):
     assert out.stdout.strip() == ""
 
 
+def _type_checking(node):
+    test = node.test
+    return getattr(test, "id", getattr(test, "attr", None)) == "TYPE_CHECKING"
+
+
 def _module_imports():
-    """Each bas_acc module and the bas_acc modules it imports at module level (not under if)."""
+    """Each bas_acc module and the bas_acc modules it imports anywhere in it (inside functions
+    too: a lazy import hides a circle, it does not remove it), but under ``if TYPE_CHECKING``."""
     import ast
     from pathlib import Path
 
@@ -32,7 +38,17 @@ def _module_imports():
         mods[name.removesuffix(".__init__")] = p
     graph = {m: set() for m in mods}
     for m, p in mods.items():
-        for node in ast.parse(p.read_text()).body:
+        tree = ast.parse(p.read_text())
+        typing_only = {
+            id(n)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.If) and _type_checking(node)
+            for sub in node.body
+            for n in ast.walk(sub)
+        }
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("bas_acc"):
                 graph[m] |= {t for t in (node.module,) if t in mods}
                 graph[m] |= {f"{node.module}.{a.name}" for a in node.names} & mods.keys()
@@ -41,14 +57,14 @@ def _module_imports():
     return graph
 
 
-def test_no_module_level_import_circle():
+def test_no_import_circle():
     graph = _module_imports()
     assert "bas_acc.cli.commands" in graph and graph["bas_acc.cli.commands"]  # it saw the edges
     done: set[str] = set()
 
     def visit(m, path):
         if m in path:
-            raise AssertionError("import circle: " + " -> ".join([*path[path.index(m):], m]))
+            raise AssertionError("import circle: " + " -> ".join([*path[path.index(m) :], m]))
         if m in done:
             return
         for t in sorted(graph[m]):

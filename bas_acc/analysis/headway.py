@@ -32,6 +32,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bas_acc.analysis.judgeable import (
+    DEFAULT_TAU_D,
+    EXIT_CODES,
+    VERDICTS,
     check_tau,
     config_number,
     decimation_note,
@@ -41,8 +44,11 @@ from bas_acc.analysis.judgeable import (
     logged_violations,
     run_tau,
     unjudgeable_reasons,
+    verdict_of,
 )
+from bas_acc.analysis.platoon_log import PlatoonCheck, check_platoon, string_summary
 from bas_acc.analysis.standards import Departure, Iso15622Limits, judge_standards
+from bas_acc.analysis.vehicles import log_vehicles
 from bas_acc.errors import BasAccError, ConfigError
 
 __all__ = [
@@ -62,17 +68,7 @@ __all__ = [
     "sample_period",
 ]
 
-DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration gives τ_d
-VERDICTS = ("pass", "fail", "unjudged")
-EXIT_CODES = {"pass": 0, "fail": 1, "unjudged": 2}  # of `bas-acc check`; 2 also for a bad log
 _EPS = 1e-6  # [s] tolerance when comparing event and sample times
-
-
-def verdict_of(failed: bool, unjudged: tuple[str, ...]) -> str:
-    """``fail`` if ``failed``, else ``unjudged`` if ``unjudged`` gives a reason, else ``pass``."""
-    if failed:
-        return "fail"
-    return "unjudged" if unjudged else "pass"
 
 
 @dataclass(frozen=True)
@@ -368,9 +364,6 @@ def check_headway(
     when the log has no ``/acc/gap`` or no ``/ego/state`` messages or a bad τ_d.
     """
     check_options(tau_d, min_gap, grace)
-    from bas_acc.analysis.platoon_log import check_platoon
-    from bas_acc.analysis.vehicles import log_vehicles
-
     vehicles = log_vehicles(log)
     if vehicles.many:  # every vehicle judged by the one rule, the verdict names the vehicle
         return check_platoon(
@@ -528,8 +521,6 @@ class BadLog:
 
 def _with_string(check: HeadwayCheck, log: Any) -> Any:
     """A single-follower check with the string lead → ego judged too (``string_stable``)."""
-    from bas_acc.analysis.platoon_log import PlatoonCheck, string_summary
-
     return PlatoonCheck(
         name=check.name, path=check.path, tau_d=check.tau_d, min_gap=check.min_gap,
         grace_s=check.grace_s, checks=(("ego", check),), string=string_summary(log),

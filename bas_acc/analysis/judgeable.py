@@ -25,6 +25,10 @@ from bas_acc.errors import ConfigError, LogError
 from bas_acc.log.topics import JUDGEABLE_END_REASONS, UNJUDGEABLE_END_REASONS
 
 __all__ = [
+    "DEFAULT_TAU_D",
+    "VERDICTS",
+    "EXIT_CODES",
+    "verdict_of",
     "TAU_MAX",
     "COLLISION_GAP",
     "LoggedViolation",
@@ -40,12 +44,22 @@ __all__ = [
     "logged_every",
 ]
 
+DEFAULT_TAU_D = 1.8  # [s] when neither the caller nor the log's configuration gives τ_d
+VERDICTS = ("pass", "fail", "unjudged")
+EXIT_CODES = {"pass": 0, "fail": 1, "unjudged": 2}  # of `bas-acc check`; 2 also for a bad log
 TAU_MAX = 100.0  # [s] largest time headway judged: beyond it τ·v is no headway (and can overflow)
 _EPS = 1e-6  # [s] float slack when comparing times
 #: [m] the largest gap at the step of a collision the follower caused (bumpers touch at 0)
 COLLISION_GAP = 0.5
 _X_TOL = 1e-6  # [m] slack of lead x − ego x against D, plus 1e-9 of |x| (float rounding)
 _H_TOL = 1e-9  # [m] slack of h ≤ 0 at a violation event's logged steps
+
+
+def verdict_of(failed: bool, unjudged: tuple[str, ...]) -> str:
+    """``fail`` if ``failed``, else ``unjudged`` if ``unjudged`` gives a reason, else ``pass``."""
+    if failed:
+        return "fail"
+    return "unjudged" if unjudged else "pass"
 
 
 def config_number(config: dict[str, Any] | None, key: str) -> float | None:

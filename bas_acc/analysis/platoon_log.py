@@ -25,8 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from bas_acc.analysis.headway import DEFAULT_TAU_D, verdict_of
-from bas_acc.analysis.judgeable import run_tau
+from bas_acc.analysis.judgeable import DEFAULT_TAU_D, run_tau, verdict_of
 from bas_acc.analysis.string_stability import amplification_l2, amplification_peak
 from bas_acc.analysis.vehicles import LogVehicles, log_vehicles, vehicle_log
 

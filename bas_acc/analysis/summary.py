@@ -18,8 +18,12 @@ from numpy.typing import NDArray
 
 from bas_acc.analysis.headway import DEFAULT_TAU_D, check_headway, violation_runs
 from bas_acc.analysis.judgeable import config_number, run_tau
+from bas_acc.analysis.platoon_log import string_summary
 from bas_acc.analysis.standards import DEFAULT_TTC_STAR, Iso15622Limits, standards_summary
+from bas_acc.analysis.traffic import traffic_summary
+from bas_acc.analysis.vehicles import log_vehicles, vehicle_log
 from bas_acc.errors import BasAccError
+from bas_acc.log.topics import TRAFFIC_TOPIC
 
 __all__ = ["summarize", "verdict", "violation_intervals", "traffic_of"]
 
@@ -57,9 +61,6 @@ def traffic_of(
     See :func:`bas_acc.analysis.traffic.traffic_summary`; ``t_from``, ``t_to`` [s] bound
     the samples (the ring's wave: 300-600 s).
     """
-    from bas_acc.analysis.traffic import traffic_summary
-    from bas_acc.log.topics import TRAFFIC_TOPIC
-
     topic = log.topics.get(TRAFFIC_TOPIC)
     if not topic or not len(topic.get("t", ())):
         return None
@@ -82,8 +83,6 @@ def summarize(
     ``fail``, ``unjudged``) and ``unjudgeable_reasons`` are ``bas-acc check``'s
     (without its options) with the same τ_d.
     """
-    from bas_acc.analysis.vehicles import log_vehicles
-
     if tau_d is None:
         tau_d = run_tau(log, DEFAULT_TAU_D)
     vehicles = list(log_vehicles(log).names)
@@ -196,9 +195,6 @@ def _summarize_platoon(
     violations summed, the largest ``max_abs_z`` and acceleration), with the vehicle
     they belong to (``min_h_m_vehicle``, ...).
     """
-    from bas_acc.analysis.platoon_log import string_summary
-    from bas_acc.analysis.vehicles import log_vehicles, vehicle_log
-
     per = {}
     for name in vehicles:
         one = _summarize_one(vehicle_log(log, name), tau_d, ttc_star=ttc_star, iso15622=iso15622)
