@@ -37,6 +37,7 @@ __all__ = [
     "median_step",
     "decimation_note",
     "evidence_reasons",
+    "trailing_reasons",
     "check_tau",
     "run_tau",
     "config_number",
@@ -342,6 +343,18 @@ def logged_violations(events: list[dict[str, Any]], last_s: float) -> list[Logge
     return out
 
 
+def trailing_reasons(log: Any, last: float) -> list[str]:
+    """Why a log whose messages run past its last step ``last`` [s] cannot be judged.
+
+    Every topic of a run ends by its last step (``/scene`` and ``/traffic`` are sampled
+    from the steps, the ``end`` event is at the last one), so a message later than that
+    (``log.duration_s``, the last log time of any message) is not the run's.
+    """
+    if log.duration_s <= last + _EPS:
+        return []
+    return [f"the log runs to t={log.duration_s:.3f} s, past its last step at t={last:.3f} s"]
+
+
 def evidence_reasons(
     log: Any,
     t: NDArray[np.float64],
@@ -371,6 +384,7 @@ def evidence_reasons(
         period = logged_period(dt, every, ego_t)
     else:
         period = float(np.max(steps)) if steps.size else 0.0
+    reasons += trailing_reasons(log, last)
     late = [e for e in log.events if e.get("kind") != "end" and float(e["t"]) > last + _EPS]
     if late:
         first = min(late, key=lambda e: e["t"])

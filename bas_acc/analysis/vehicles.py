@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from bas_acc.analysis.judgeable import trailing_reasons
 from bas_acc.errors import ConfigError, LogError
 from bas_acc.log.reader import Log
 from bas_acc.log.topics import JUDGEABLE_END_REASONS, SCENE_TOPIC, TOPICS, TRAFFIC_TOPIC
@@ -198,6 +199,9 @@ def log_vehicles(log: Any) -> LogVehicles:
     stepless, leaderless, data = _data_reasons(log, named)
     reasons += data
     reasons += _event_reasons(log.events, named, leaderless)
+    last = [_last_t(log.topics.get(vehicle_topic(v, _EGO))) for v in named]
+    if any(x is not None for x in last):
+        reasons += trailing_reasons(log, max(x for x in last if x is not None))
     order = [v for v in (listed or ()) if v in named]
 
     def front_first(vehicle: str) -> tuple[float, str]:
@@ -411,6 +415,12 @@ def _reason(end: dict[str, Any]) -> Any:
     return detail.get("reason") if isinstance(detail, dict) else None
 
 
+def _last_t(topic: dict[str, Any] | None) -> float | None:
+    """The last ``t`` [s] of a topic's columns (None without messages)."""
+    t = (topic or {}).get("t", ())
+    return float(t[-1]) if len(t) else None
+
+
 def vehicle_log(log: Any, name: str | None, *, own_end: bool = False) -> VehicleLog:
     """Vehicle ``name``'s part of a log of many, as a single-follower log.
 
@@ -434,6 +444,9 @@ def vehicle_log(log: Any, name: str | None, *, own_end: bool = False) -> Vehicle
         events = _own_end(events, name)
     fields = {f.name: getattr(log, f.name) for f in dataclasses.fields(Log)}
     fields.update(topics=topics, counts=counts, events=events)
+    if name is not None:  # its own steps' end (its events have their own rules); the whole
+        own_t = [_last_t(v) for k, v in topics.items() if k in _PER_STEP]  # log's: log_vehicles
+        fields["duration_s"] = max((x for x in own_t if x is not None), default=0.0)
     return VehicleLog(**fields, vehicle=name or "")
 
 

@@ -38,6 +38,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import Writer
 from mcap_layout import layout
 
+from bas_acc.analysis import check_file
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.errors import LogError
 from bas_acc.log import read_log
@@ -567,3 +568,16 @@ def test_a_log_time_past_int64_gets_the_same_refusal(logs, tmp_path):
             logs["single"], tmp_path / "huge.mcap", extra=("/acc/gap", at), metadata=metadata
         )
         _refused(bad, _beyond("huge.mcap", "/acc/gap", at))
+
+
+@pytest.mark.parametrize("name", ["single", "platoon"])
+def test_a_message_after_the_last_step_leaves_the_log_unjudged(logs, tmp_path, name):
+    """Inside the bound but after the run: read, and not the run's, so never a pass."""
+    late_ns = 50_000_000 * 10**9  # 5e7 s into a run of DURATION seconds
+    late = copy(logs[name], tmp_path / "late.mcap", extra=("/scene", late_ns))
+    assert read_log(late).duration_s == pytest.approx(5e7)
+    result, _, code = check_file(late)
+    assert code == 2 and result.verdict == "unjudged", result
+    reason = f"the log runs to t=50000000.000 s, past its last step at t={DURATION:.3f} s"
+    assert reason in result.unjudged, result.unjudged
+    assert check_file(logs[name])[2] == 0  # the copy's source passes
