@@ -124,6 +124,11 @@ def simulate(
 
     step = 0
     prev_lead_id = snap.lead.id if snap.lead is not None else None
+    # a world that drives the follower itself for a while (an OpenSCENARIO ego before the
+    # storyboard activates its controller): the controller is only observed, then reset at
+    # the takeover with what it observes
+    drives = getattr(world, "drives_follower", None)
+    driven = follower_driven_by_world or (drives is not None and drives())
     traffic_of = getattr(world, "traffic", None)  # every vehicle, for /traffic (optional)
     log_traffic = getattr(recorder, "traffic", None) if traffic_of is not None else None
     if log_traffic is not None and traffic_of() is None:  # type: ignore[misc]
@@ -180,13 +185,13 @@ def simulate(
         if not (math.isfinite(nxt.v) and math.isfinite(nxt.x) and math.isfinite(nxt.F)):
             reason = "non_finite_state"
             break
-        world.apply(None if follower_driven_by_world else nxt)
+        world.apply(None if driven else nxt)
         for ev in world.step():
             emit(ev.t - t0, ev.kind, ev.detail or {})
         step += 1
         prev_lead_id = lead.id if lead is not None else None
         snap = world.observe()
-        if follower_driven_by_world:  # the force that SUMO's own model implies
+        if driven:  # the force that SUMO's own model implies
             a_f = snap.ego_a
             F = force_for_acceleration(snap.ego_v, a_f, params)
         else:  # the follower model's acceleration, not the simulator's finite difference
@@ -195,6 +200,9 @@ def simulate(
         fs = FollowerState(snap.ego_x, snap.ego_v, F)
         d = sample(snap.t - t0) if sample else zero
         obs = observation(snap, fs.F, a_f, d)
+        if drives is not None and driven and not follower_driven_by_world and not drives():
+            driven = False  # the controller under test takes over from here
+            controller.reset(obs)
         if progress is not None and step % 500 == 0:
             progress(snap.t - t0)
     if in_violation:

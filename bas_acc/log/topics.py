@@ -55,12 +55,21 @@ TRAFFIC_TOPIC = "/traffic"  # every vehicle of the network, controlled or not
 #: the per-step figures within 1.6 %, 0.1 % and 1e-4 (README, "Traffic metrics")
 TRAFFIC_HZ = 10.0
 
-EVENT_KINDS = frozenset({"violation", "collision", "lead_changed", "end", "error", "warning"})
+EVENT_KINDS = frozenset(
+    {"violation", "collision", "lead_changed", "end", "error", "warning", "storyboard"}
+)
 
 # ``detail.reason`` of the ``end`` event. A run that ended for one of the first reasons ran
 # as configured and can be judged; one that ended for one of the second cannot.
 JUDGEABLE_END_REASONS = frozenset(
-    {"duration", "collision", "ego_arrived", "lead_arrived", "barrier_state_diverged"}
+    {
+        "duration",
+        "collision",
+        "ego_arrived",
+        "lead_arrived",
+        "barrier_state_diverged",
+        "stop_trigger",
+    }  # stop_trigger: an OpenSCENARIO storyboard's end
 )
 UNJUDGEABLE_END_REASONS = frozenset({"non_finite_state", "interrupted", "error"})
 
