@@ -12,7 +12,8 @@ HEAVY = ("libsumo", "traci", "highway_env", "gymnasium", "dask", "distributed", 
 @pytest.mark.parametrize(
     "module",
     ["bas_acc", "bas_acc.controllers", "bas_acc.cosim.loop", "bas_acc.cosim.analytic",
-     "bas_acc.cosim.sumo", "bas_acc.cosim.highway", "bas_acc.disturbances", "bas_acc.config"],
+     "bas_acc.cosim.sumo", "bas_acc.cosim.highway", "bas_acc.disturbances", "bas_acc.config",
+     "bas_acc.openscenario.world"],
 )  # fmt: skip
 def test_import_loads_no_heavy_dependency(module):
     code = f"import sys, {module}; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"

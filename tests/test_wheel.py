@@ -56,6 +56,12 @@ def test_a_wheel_lists_its_scenarios_and_ships_its_data(wheel_site, tmp_path):
     assert json.loads((pkg / "foxglove_layout.json").read_text())
     assert (pkg / "batch" / "example.toml").is_file()
     assert (pkg / "scenarios" / "highway_env" / "lanes_3.net.xml").is_file()
+    alks = pkg / "openscenario" / "data" / "alks"  # ASAM's ALKS files with their licence
+    assert (alks / "LICENSE").is_file()
+    assert len(list((alks / "concrete_scenarios").glob("*_template.xosc"))) == 15
+    concrete = alks / "concrete_scenarios"
+    assert (concrete / "catalogs" / "vehicles" / "vehicle_catalog.xosc").is_file()
+    assert (concrete / "road_networks" / "alks_road_straight.xodr").is_file()
 
 
 def test_a_wheel_runs_the_default_sumo_scenario_and_a_batch(wheel_site, tmp_path):

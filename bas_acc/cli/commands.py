@@ -141,6 +141,13 @@ def run(
     lead: Annotated[
         str | None, typer.Option(help="lead profile, e.g. 'brake(v=30, decel=8)'")
     ] = None,
+    scenario_file: Annotated[
+        Path | None, typer.Option(help="an OpenSCENARIO 1.x file (.xosc); world openscenario")
+    ] = None,
+    param: Annotated[
+        list[str] | None,
+        typer.Option(help="NAME=VALUE: a ParameterDeclaration of the --scenario-file (repeatable)"),
+    ] = None,
     v_desired: Annotated[float | None, typer.Option(help="desired speed v_d [m/s]")] = None,
     tau: Annotated[float | None, typer.Option(help="time headway τ_d [s]")] = None,
     disturbance: Annotated[
@@ -177,8 +184,12 @@ def run(
     from bas_acc.cosim.run import run as run_one
 
     given: dict[str, Any] = load_run_toml(config) if config else {}
+    if scenario_file is not None and world is None and "world" not in given:
+        world = "openscenario"  # a .xosc file is run by the world that reads it
     cli = dict(
         world=world,
+        scenario_file=str(scenario_file) if scenario_file else None,
+        param=param or None,
         scenario=scenario,
         sumo_config=sumo_config,
         ego=ego,

@@ -1,7 +1,7 @@
 """Read an OpenSCENARIO 1.x file into the longitudinal subset of :mod:`.model`.
 
 The file is validated against the standard's schema (the XSDs that the maintained
-``scenariogeneration`` package ships, read with ``xmlschema``), its parameter
+``scenariogeneration`` package ships, checked by libxml2 through ``lxml``), its parameter
 declarations are read with ``scenariogeneration``'s own reader and overridden by
 ``--param NAME=VALUE`` (type and ``ConstraintGroup`` checked), ``$name`` and ``${…}``
 expressions are evaluated, catalogue references resolved. Anything outside the subset
@@ -130,9 +130,9 @@ def parse_params(items: list[str] | tuple[str, ...] | None) -> dict[str, str]:
 
 @functools.lru_cache(maxsize=4)
 def _schema(version: str) -> Any:
-    """The OpenSCENARIO XSD of ``version`` (1.0 … 1.3) shipped by scenariogeneration."""
+    """The OpenSCENARIO XSD of ``version`` (1.0 … 1.3) that scenariogeneration ships (libxml2)."""
     import scenariogeneration
-    import xmlschema
+    from lxml import etree
 
     name = {"1.3": "OpenSCENARIO_1_3_1.xsd"}.get(
         version, f"OpenSCENARIO_{version[0]}_{version[2]}.xsd"
@@ -140,7 +140,7 @@ def _schema(version: str) -> Any:
     path = Path(scenariogeneration.__file__).parent.parent / "schemas" / name
     if not path.is_file():
         raise ConfigError(f"no OpenSCENARIO {version} schema in scenariogeneration ({path})")
-    return xmlschema.XMLSchema(str(path))
+    return etree.XMLSchema(etree.parse(str(path)))
 
 
 class _Reader:
@@ -204,14 +204,12 @@ class _Reader:
             raise ConfigError(
                 f"{self.where(header)} OpenSCENARIO must be 1.0 to 1.3, got {major}.{minor}"
             )
-        errors = _schema(f"{major}.{minor}").iter_errors(str(self.path))
-        first = next(iter(errors), None)
-        if first is not None:
-            line = getattr(first, "sourceline", None)
-            reason = (first.reason or str(first)).splitlines()[0]
+        schema = _schema(f"{major}.{minor}")
+        if not schema.validate(self.tree):
+            first = schema.error_log[0]
             raise ConfigError(
-                f"{self.path.name}:{line}: not valid OpenSCENARIO {major}.{minor} at "
-                f"{first.path}: {reason}"
+                f"{self.path.name}:{first.line}: not valid OpenSCENARIO {major}.{minor} at "
+                f"{first.path}: {first.message}"
             )
 
     def _parameters(self, overrides: Mapping[str, str]) -> dict[str, Any]:

@@ -162,7 +162,6 @@ class ScenarioWorld(BaseWorld):
         self._next: FollowerState | None = None
         self._n_fired = 0
         self._snap = self._measure()
-        self._n_fired = len(self.sb.fired)
         return self._snap
 
     def drives_follower(self) -> bool:
@@ -214,7 +213,8 @@ class ScenarioWorld(BaseWorld):
             sb.set_ego(nxt.x - box.front, nxt.v, acceleration(nxt.v, nxt.F, self.params))
         sb.step()
         t = sb.t
-        events = [WorldEvent(t, "storyboard", detail) for _, detail in sb.fired[self._n_fired :]]
+        # the transitions since the last step (the first step: the Init's, at t = 0 too)
+        events = [WorldEvent(at, "storyboard", d) for at, d in sb.fired[self._n_fired :]]
         self._n_fired = len(sb.fired)
         snap = self._measure()
         old = prev.lead.id if prev.lead is not None else None
@@ -224,8 +224,8 @@ class ScenarioWorld(BaseWorld):
                 "old_id": old, "new_id": new, "old_gap": prev.D, "new_gap": snap.D}))  # fmt: skip
         if snap.D is not None and snap.D <= 0.0:
             self._ended = "collision"
-            events.append(WorldEvent(t, "collision", {"collider": self.scenario.ego,
-                                                      "victim": new}))  # fmt: skip
+            events.append(WorldEvent(t, "collision", {"collider": "ego", "victim": new,
+                                                      "entity": self.scenario.ego}))  # fmt: skip
         elif sb.stopped:
             self._ended = "stop_trigger"
         self._snap = snap._replace(ended=self._ended)

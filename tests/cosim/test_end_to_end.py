@@ -138,8 +138,8 @@ def test_cli_run_json_prints_one_object(tmp_path):
         (("--initial", "10,18,20"), "error: initial state must be safe"),
         (
             ("--world", "moon"),
-            "error: world must be one of analytic, highway, sumo or package.module:Class, got "
-            "world='moon'",
+            "error: world must be one of analytic, highway, openscenario, sumo or "
+            "package.module:Class, got world='moon'",
         ),
         (("--scenario", "nowhere", "--world", "sumo"), "error: unknown scenario 'nowhere'"),
     ],

@@ -14,6 +14,7 @@ import itertools
 import json
 import math
 import re
+from pathlib import Path
 
 import pytest
 
@@ -39,8 +40,11 @@ RUNS = {
     "analytic": {},  # the paper's state: lead at 10 m/s, 150 m ahead of the follower at 18 m/s
     "sumo": {"scenario": "paper"},
     "highway": {"highway": {"vehicles_count": 10, "lanes_count": 2}, "seed": 4},
+    # a file whose ego's controller is active from t = 0 (the ALKS files hand it over at 3 s)
+    "openscenario": {"scenario_file": str(Path(__file__).parents[1] / "openscenario" / "data"
+                                          / "shapes.xosc")},  # fmt: skip
 }
-KINDS = {"lead_changed", "collision", "warning", "error", "end"}  # WorldEvent.kind
+KINDS = {"lead_changed", "collision", "warning", "error", "end", "storyboard"}  # WorldEvent.kind
 DT = 0.01
 
 

@@ -28,9 +28,11 @@ from bas_acc.cosim.highway import HighwayWorld
 from bas_acc.cosim.sumo import SumoWorld
 from bas_acc.cosim.world import WORLDS, BaseWorld, declared_world_options, world_class
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
+from bas_acc.openscenario.world import ScenarioWorld
 
 REPO = Path(__file__).resolve().parents[2]
-BUILT_INS = {"analytic": AnalyticWorld, "sumo": SumoWorld, "highway": HighwayWorld}
+BUILT_INS = {"analytic": AnalyticWorld, "sumo": SumoWorld, "highway": HighwayWorld,
+             "openscenario": ScenarioWorld}  # fmt: skip
 
 TRACK = '''
 from bas_acc.cosim.world import BaseWorld, LeadSnapshot, WorldSnapshot
@@ -114,9 +116,11 @@ def test_the_built_ins_declare_the_options_of_the_run_table():
                       "lead": ("analytic",), "sumo_config": ("sumo",), "ego": ("sumo",),
                       "platoon": ("analytic",), "highway": ("highway",),
                       "penetration": ("sumo",), "penetration_count": ("sumo",),
-                      "controller_by_vtype": ("sumo",)}  # fmt: skip
+                      "controller_by_vtype": ("sumo",), "scenario_file": ("openscenario",),
+                      "param": ("openscenario",)}  # fmt: skip
     assert {w: sorted(world_class(w).simulator_models) for w in BUILT_INS} == {
-        "analytic": [], "sumo": ["ACC", "CACC", "IDM"], "highway": ["ACC", "IDM"]}  # fmt: skip
+        "analytic": [], "sumo": ["ACC", "CACC", "IDM"], "highway": ["ACC", "IDM"],
+        "openscenario": []}  # fmt: skip
     assert [w for w in BUILT_INS if world_class(w).scripted_lead] == ["analytic"]
     # FIELDS, what run TOMLs and batch specs take, holds them as flat keys
     assert set(owners) <= set(config_module.FIELDS)
@@ -180,7 +184,7 @@ def test_a_registered_plugin_world_is_a_name_and_its_options_run_keys(track, tmp
     )):  # fmt: skip
         resolve_run_config(world="sumo", lead_speed=8.0)
     with pytest.raises(ConfigError, match=re.escape(
-        "world must be one of analytic, highway, sumo, track or package.module:Class"
+        "world must be one of analytic, highway, openscenario, sumo, track or package.module:Class"
     )):  # fmt: skip
         resolve_run_config(world="mars")
 
