@@ -40,13 +40,9 @@ from bas_acc.openscenario.storyboard import Storyboard
 from bas_acc.plugins import Option
 from bas_acc.vehicle import PAPER_VEHICLE, FollowerState, VehicleParams, acceleration
 
-__all__ = ["ScenarioWorld", "load_scenario", "DEFAULT_SCENARIO_FILE", "MAX_DURATION"]
+__all__ = ["ScenarioWorld", "load_scenario", "scenario_path", "ALKS", "MAX_DURATION"]
 
-#: ALKS 4.3.2 (follow a lead that brakes): the world's default file.
-DEFAULT_SCENARIO_FILE = str(
-    DATA / "alks" / "concrete_scenarios"
-    / "alks_scenario_4_3_2_follow_lead_vehicle_emergency_brake_template.xosc"
-)  # fmt: skip
+ALKS = DATA / "alks" / "concrete_scenarios"  # the shipped ALKS templates (alks:4.3.2, ...)
 MAX_DURATION = 3600.0  # [s] the run's default duration: the file's stop trigger ends it first
 
 
@@ -68,12 +64,28 @@ def _load(path: str, params: tuple[tuple[str, str], ...]) -> Scenario:
     return scenario
 
 
+def scenario_path(name: str | os.PathLike[str]) -> Path:
+    """A file's path, or a shipped ALKS template named ``alks:4.3.2`` (UN R157 § 4.3.2)."""
+    text = os.fspath(name)
+    if text.startswith("alks:"):
+        number = text[5:].strip().replace(".", "_")
+        found = sorted(ALKS.glob(f"alks_scenario_{number}_*_template.xosc")) if number else []
+        if len(found) != 1:
+            names = sorted(f"alks:{p.name[14:19].replace('_', '.')}"
+                           for p in ALKS.glob("*_template.xosc"))  # fmt: skip
+            raise ConfigError(
+                f"scenario_file {text!r} names no shipped ALKS template; one of {', '.join(names)}"
+            )
+        return found[0]
+    return Path(text).resolve()
+
+
 def load_scenario(
     path: str | os.PathLike[str], params: Mapping[str, Any] | None = None
 ) -> Scenario:
     """The file read and checked for this world (cached: a batch reads one file many times)."""
     try:
-        return _load(str(Path(path).resolve()), _params_key(params))
+        return _load(str(scenario_path(path)), _params_key(params))
     except ValueError as exc:
         if isinstance(exc, ConfigError):
             raise
@@ -111,9 +123,8 @@ def _init_speed(scenario: Scenario) -> float:
     return sb.states[scenario.ego].v
 
 
-_FILE = Option(
-    "scenario_file", str, DEFAULT_SCENARIO_FILE, help="an OpenSCENARIO 1.x file (.xosc) to run"
-)
+_FILE = Option("scenario_file", str, None,
+               help="an OpenSCENARIO 1.x file (.xosc), or alks:4.3.2 (shipped ALKS)")  # fmt: skip
 _PARAM = Option("param", dict, None,
                 help="overrides of the file's ParameterDeclarations, NAME = VALUE")  # fmt: skip
 
@@ -126,19 +137,21 @@ class ScenarioWorld(BaseWorld):
     @classmethod
     def run_defaults(cls, given: Mapping[str, Any]) -> dict[str, Any]:
         """The ego's Init speed as ``v_desired``; ``duration`` long (the stop trigger ends it)."""
-        scenario = load_scenario(
-            given.get("scenario_file") or DEFAULT_SCENARIO_FILE, _param_table(given.get("param"))
-        )
+        if not given.get("scenario_file"):
+            return {}  # refused by resolve_options
+        scenario = load_scenario(given["scenario_file"], _param_table(given.get("param")))
         v0 = _init_speed(scenario)
         return {"v_desired": v0 if v0 > 0 else RunConfig.v_desired, "duration": MAX_DURATION}
 
     @classmethod
     def resolve_options(cls, options: dict[str, Any], run: RunConfig) -> dict[str, Any]:
         """The file read (schema, parameters, subset) and its ``param`` overrides checked."""
-        path = _FILE.parse(options.get("scenario_file") or DEFAULT_SCENARIO_FILE)
+        if options.get("scenario_file") is None:
+            raise ConfigError("world openscenario needs scenario_file (an OpenSCENARIO .xosc file)")
+        path = scenario_path(_FILE.parse(os.fspath(options["scenario_file"])))
         params = _param_table(options.get("param"))
         load_scenario(path, params)
-        return {"scenario_file": str(Path(path).resolve()),
+        return {"scenario_file": str(path),
                 "param": {k: _text(v) for k, v in params.items()} or None}  # fmt: skip
 
     @classmethod

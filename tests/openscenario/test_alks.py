@@ -136,3 +136,42 @@ def test_lane_change_switches_the_lead_at_half_the_lane(number, action, old, new
     assert [(c["detail"]["old_id"], c["detail"]["new_id"]) for c in changes][:1] == [(old, new)]
     T = math.pi * 3.5 / (2 * 2.0)  # y = W (1 - cos(pi t/T)) / 2, peak W pi / (2 T) = 2 m/s
     assert changes[0]["t"] - start == pytest.approx(T / 2, abs=0.01 + 1e-9)
+
+
+def test_the_file_drives_the_ego_until_it_activates_the_controller(tmp_path):
+    """ALKS 4.3.2: the ego at its Init speed until t = 3 s, the controller's from then on."""
+    out = tmp_path / "ego.mcap"
+    cfg = resolve_run_config(world="openscenario", scenario_file="alks:4.3.2", out=str(out),
+                             controller="idm", duration=6.0)  # fmt: skip
+    run(cfg)
+    ego = read_log(out).topic("/ego/state")
+    before = ego["t"] <= 3.0 + 1e-9
+    np.testing.assert_allclose(ego["v"][before], 60 / 3.6, atol=1e-12)
+    assert np.ptp(ego["v"][~before]) > 1e-3  # IDM, not the file, from the takeover
+
+
+def test_shipped_templates_by_name_and_a_missing_file():
+    cfg = resolve_run_config(world="openscenario", scenario_file="alks:4.4.1", record=False)
+    assert cfg.world_option("scenario_file") == str(template("4.4.1"))
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(
+            "scenario_file 'alks:9' names no shipped ALKS template; one of alks:4.1.1, "
+        ),
+    ):
+        resolve_run_config(world="openscenario", scenario_file="alks:9")
+    with pytest.raises(
+        ConfigError,
+        match="^"
+        + re.escape("world openscenario needs scenario_file (an OpenSCENARIO .xosc file)")
+        + "$",
+    ):
+        resolve_run_config(world="openscenario")
+    with pytest.raises(
+        ConfigError,
+        match="^"
+        + re.escape(
+            "scenario_file must be an OpenSCENARIO file, got scenario_file='/nowhere/x.xosc'"
+        ),
+    ):
+        resolve_run_config(world="openscenario", scenario_file="/nowhere/x.xosc")
