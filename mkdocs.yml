@@ -74,6 +74,7 @@ nav:
       - Check logs in CI with JUnit: how-to/ci.md
       - Open a log or a live run in Foxglove: how-to/foxglove.md
       - Replay recorded data: how-to/replay.md
+      - Run an OpenSCENARIO file: how-to/openscenario.md
       - Inspect, plot and export a log: how-to/analyse.md
       - Add a log topic: how-to/add-topic.md
   - Reference:
