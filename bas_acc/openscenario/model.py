@@ -113,7 +113,7 @@ class TeleportAction:
 
     s: float  # [m] absolute s, or ds relative to ``relative_to``
     lane: int  # lane id, or dLane relative to ``relative_to``
-    offset: float = 0.0  # [m] lateral offset in the lane (kept, not used in 1-D)
+    offset: float = 0.0  # [m] lateral offset from the lane's centre, to the left
     relative_to: str | None = None
 
 

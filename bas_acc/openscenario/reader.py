@@ -396,7 +396,10 @@ class _Reader:
         name = str(self.attr(so, "name"))
         ref = so.find("CatalogReference")
         if ref is not None:
-            self.mark(ref, deep=True)
+            self.mark(ref)
+            for k in ref:
+                if isinstance(k.tag, str):  # ParameterAssignments: not yet
+                    raise self.refuse(k)
             item = self._catalog_entry(ref, ("Vehicle", "Pedestrian", "MiscObject"))
         else:
             item = next((k for k in so if k.tag in ("Vehicle", "Pedestrian", "MiscObject")), None)
@@ -405,7 +408,7 @@ class _Reader:
             self.mark(item, deep=True)
         bb = item.find("BoundingBox")
         center, dims = bb.find("Center"), bb.find("Dimensions")
-        box = Box(length=float(dims.get("length")), center_x=float(center.get("x")))
+        box = Box(length=_number(dims, "length"), center_x=_number(center, "x"))
         perf = item.find("Performance")
         controller = None
         oc = so.find("ObjectController")
@@ -419,7 +422,7 @@ class _Reader:
                 controller = ctrl.get("name", "controller") if ctrl is not None else "controller"
 
         def perf_value(key: str) -> float | None:
-            return float(perf.get(key)) if perf is not None and perf.get(key) else None
+            return _number(perf, key) if perf is not None and perf.get(key) else None
 
         return Entity(
             name=name, kind=item.tag, model=str(item.get("name")), box=box,
@@ -687,6 +690,22 @@ class _Reader:
         if rule not in _RULES:
             raise self.refuse(el, f"rule={rule!r} is not one of {', '.join(_RULES)}")
         return rule
+
+
+def _number(el: Any, name: str) -> float:
+    """A catalogue entry's number (an entry's own parameters are not in the subset)."""
+    raw = el.get(name)
+    try:
+        value = float(raw)
+        if not math.isfinite(value):
+            raise ValueError
+        return value
+    except (TypeError, ValueError):
+        where = f"{Path(el.getroottree().docinfo.URL or '?').name}:{el.sourceline}: <{el.tag}>"
+        raise ConfigError(
+            f"{where} {name} must be a number, got {name}={raw!r} (parameters inside a "
+            "catalogue entry are not in bas_acc's subset)"
+        ) from None
 
 
 def _typed(name: str, kind: str, text: str, given: bool) -> Any:

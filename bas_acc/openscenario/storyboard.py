@@ -1,8 +1,9 @@
 """The storyboard engine on 1-D lane coordinates: transitions, conditions, element states.
 
 Entities move along the road (``s`` of their reference point [m], speed ``v``) and
-across lanes (``y``, a lateral position in lanes: the lane index of :func:`lane_index`,
-fractional during a lane change). The engine holds the storyboard's element states
+across lanes (``y``, a lateral position in lanes: the lane index of :func:`lane_index`
+plus a position's lateral ``offset`` over the lane width, fractional during a lane
+change). The engine holds the storyboard's element states
 (standby, running, complete), evaluates the triggers once a step, starts the actions
 and advances their transitions. A world asks it where the entities are
 (:meth:`Storyboard.step`); the ego, once its controller is active, is moved by the
@@ -261,6 +262,7 @@ class Storyboard:
                 st.y = round(ref.y) + action.lane
             else:
                 st.s, st.y = action.s, float(lane_index(action.lane))
+            st.y += action.offset / self.scenario.lane_width  # offset [m] to the left
             st.placed = True
             self._done(el)
         elif isinstance(action, SpeedAction):

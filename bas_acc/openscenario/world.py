@@ -2,9 +2,10 @@
 
 Every entity of the file moves on 1-D lane coordinates (:mod:`.storyboard`). The ego's
 lead is the nearest entity ahead (reference point ahead of the ego's) whose lateral
-position is less than half a lane from the ego's: a vehicle changing lanes becomes the
-ego's lead, or stops being it, when its lateral move has crossed half the lane (its
-centre crosses the lane boundary); each change is a ``lead_changed`` event. The gap is
+position (lane and offset) is less than half a lane from the ego's: a vehicle changing
+lanes becomes the ego's lead, or stops being it, when its lateral move has crossed half
+the lane (its centre crosses the lane boundary); each change is a ``lead_changed`` event.
+The gap is
 the lead's rear bumper minus the ego's front bumper (catalogue boxes); ``D ≤ 0`` is a
 collision and ends the run.
 

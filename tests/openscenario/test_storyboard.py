@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -121,3 +122,16 @@ def test_shapes_start_at_0_end_at_1_and_their_derivative_integrates(name):
     assert shape(name, 0.0)[0] == 0.0 and shape(name, 1.0) == (1.0, 0.0)
     integral = sum(shape(name, (k + 0.5) / n)[1] for k in range(n)) / n
     assert integral == pytest.approx(1.0, abs=1e-8)
+
+
+@pytest.mark.parametrize("offset, in_lane", [(1.7, True), (-1.7, True), (1.8, False)])
+def test_a_lateral_offset_counts_against_half_the_lane(offset, in_lane):
+    """Lanes 3.5 m wide: a vehicle is in the ego's lane while its centre is (|offset| < 1.75)."""
+    sc = scenario(Condition("c", "simulation_time", "greaterOrEqual", 99.0))
+    init = tuple(
+        (who, TeleportAction(a.s, a.lane, offset, a.relative_to))
+        if who == "Lead" and isinstance(a, TeleportAction) else (who, a)
+        for who, a in sc.init
+    )  # fmt: skip
+    sb = Storyboard(dataclasses.replace(sc, init=init), DT)
+    assert sb.same_lane("Ego", "Lead") is in_lane
