@@ -175,3 +175,23 @@ def test_shipped_templates_by_name_and_a_missing_file():
         ),
     ):
         resolve_run_config(world="openscenario", scenario_file="/nowhere/x.xosc")
+
+
+@pytest.mark.parametrize("number, params, verdict", [
+    ("4.3.2", {"Ego_InitSpeed_Ve0_kph": "30", "LeadVehicle_Deceleration_Rate_mps2": "6"}, "pass"),
+    ("4.4.2", {}, "fail"),  # the cut-in lands 0.2 s ahead of the ego: inside the unsafe set
+])  # fmt: skip
+def test_a_scenario_log_is_judged(tmp_path, number, params, verdict):
+    """A log ended by the stop trigger is judged (pass or fail), never unjudged."""
+    from bas_acc.analysis import check_file
+
+    out = tmp_path / f"{number}.mcap"
+    cfg = resolve_run_config(world="openscenario", scenario_file=f"alks:{number}", param=params,
+                             out=str(out))  # fmt: skip
+    assert run(cfg).result.reason == "stop_trigger"
+    check, _, _ = check_file(out)
+    assert check.unjudged == () and check.verdict == verdict
+    if verdict == "fail":
+        (first, *_) = check.violations
+        changes = _lead_changes(read_log(out).events)
+        assert first.start_s == pytest.approx(changes[0]["t"], abs=1e-9)  # at the cut-in
