@@ -23,6 +23,8 @@ Rules (OpenSCENARIO 1.1 where it is precise, stated here where it is not):
   ending at ``t`` triggers at ``t``) and the one after (one started by a trigger).
 - ``overwrite`` stops the other running events of the maneuver, ``skip`` does not start
   while another runs, ``parallel`` starts anyway.
+- The ego's controller takes over at the ``ActivateControllerAction`` (longitudinal) on
+  the ego; a file with none in its stories gives the ego to it from t = 0, after the Init.
 """
 
 from __future__ import annotations
@@ -171,6 +173,21 @@ class _Cond:
         return self.out
 
 
+def _hands_over(scenario: Scenario) -> bool:
+    """Whether a story activates the ego's longitudinal controller (else it has it from t = 0)."""
+    for story in scenario.stories:
+        for act in story.acts:
+            for g in act.groups:
+                if scenario.ego not in g.actors:
+                    continue
+                for m in g.maneuvers:
+                    for ev in m.events:
+                        if any(isinstance(a, ActivateControllerAction) and a.longitudinal
+                               for _, a in ev.actions):  # fmt: skip
+                            return True
+    return False
+
+
 class Storyboard:
     """One scenario's storyboard, run on the entity states it keeps (``states``)."""
 
@@ -209,6 +226,10 @@ class Storyboard:
         for name, st in self.states.items():
             if not st.placed:
                 raise ValueError(f"entity {name} has no position in the Init")
+        if not self.controller_active and not _hands_over(scenario):
+            self.controller_active = True  # no ActivateControllerAction: it drives from t = 0
+            self.fired.append((0.0, {"element": "controller", "name": "ObjectController",
+                                     "entity": self.ego, "transition": "activate"}))  # fmt: skip
         self._advance(0.0)  # a step transition of the Init takes effect at once
 
     def _element(self, kind: str, name: str, data: Any, parent: _Element | None = None) -> _Element:

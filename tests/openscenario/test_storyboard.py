@@ -9,6 +9,7 @@ import pytest
 
 from bas_acc.openscenario.model import (
     Act,
+    ActivateControllerAction,
     Box,
     Condition,
     Dynamics,
@@ -30,12 +31,22 @@ BOX = Box(length=4.0, center_x=0.0)  # bumpers 2 m either side of the reference 
 ALWAYS = Trigger(((Condition("t0", "simulation_time", "greaterOrEqual", 0.0),),))
 
 
-def scenario(condition, *, lead_v=10.0, ego_v=20.0, gap=100.0, action=None):
-    """Ego at ``ego_v``, lead ``gap`` ahead (bumper to bumper) at ``lead_v``; one event."""
+def scenario(condition, *, lead_v=10.0, ego_v=20.0, gap=100.0, action=None, handover=1e3):
+    """Ego at ``ego_v``, lead ``gap`` ahead (bumper to bumper) at ``lead_v``; one event.
+
+    The file drives the ego until its controller is activated at ``handover`` [s] (None:
+    no ActivateControllerAction at all).
+    """
     action = action or SpeedAction(Dynamics("step", "time", 0.0), 0.0)
     event = Event("E", (("A", action),), Trigger(((condition,),)))
     story = Story("S", (Act("Act", (ManeuverGroup("G", ("Lead",), (Maneuver("M", (event,)),)),),
                             ALWAYS),))  # fmt: skip
+    stories = (story,)
+    if handover is not None:
+        at = Trigger(((Condition("h", "simulation_time", "greaterOrEqual", handover),),))
+        activate = Event("H", (("Activate", ActivateControllerAction()),), at)
+        stories += (Story("Ego", (Act("EgoAct", (ManeuverGroup("EG", ("Ego",), (
+            Maneuver("EM", (activate,)),)),), ALWAYS),)),)  # fmt: skip
     init = (
         ("Ego", TeleportAction(0.0, -1)),
         ("Ego", SpeedAction(Dynamics("step", "time", 0.0), ego_v)),
@@ -44,7 +55,7 @@ def scenario(condition, *, lead_v=10.0, ego_v=20.0, gap=100.0, action=None):
     )
     entities = (Entity("Ego", "Vehicle", "car", BOX, controller="c"),
                 Entity("Lead", "Vehicle", "car", BOX))  # fmt: skip
-    return Scenario("test.xosc", {}, entities, "Ego", init, (story,), Trigger())
+    return Scenario("test.xosc", {}, entities, "Ego", init, stories, Trigger())
 
 
 def start_time(sc, until=30.0):
@@ -135,3 +146,16 @@ def test_a_lateral_offset_counts_against_half_the_lane(offset, in_lane):
     )  # fmt: skip
     sb = Storyboard(dataclasses.replace(sc, init=init), DT)
     assert sb.same_lane("Ego", "Lead") is in_lane
+
+
+def test_without_an_activate_controller_action_the_controller_has_the_ego_from_the_start():
+    never = Condition("c", "simulation_time", "greaterOrEqual", 1e3)
+    sb = Storyboard(scenario(never, handover=None), DT)
+    assert sb.controller_active
+    assert sb.fired[0] == (0.0, {"element": "controller", "name": "ObjectController",
+                                 "entity": "Ego", "transition": "activate"})  # fmt: skip
+    sb = Storyboard(scenario(never, handover=1.0), DT)
+    assert not sb.controller_active
+    while sb.t < 1.0 - 1e-9:
+        sb.step()
+    assert sb.controller_active and sb.t == pytest.approx(1.0)
