@@ -59,8 +59,8 @@ class LeadSnapshot(NamedTuple):
 class WorldEvent(NamedTuple):
     """Something the world noticed during a step.
 
-    ``kind`` is one of ``lead_changed``, ``collision``, ``warning``, ``error`` or
-    ``end``; ``detail`` is a JSON-able mapping.
+    ``kind`` is one of ``lead_changed``, ``collision``, ``warning``, ``error``, ``end``
+    or ``storyboard`` (an OpenSCENARIO transition); ``detail`` is a JSON-able mapping.
     """
 
     t: float
