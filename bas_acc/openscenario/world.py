@@ -36,6 +36,7 @@ from bas_acc.openscenario.model import (
     SpeedAction,
     TeleportAction,
 )
+from bas_acc.openscenario.parameters import parse_params
 from bas_acc.openscenario.reader import DATA, read_scenario
 from bas_acc.openscenario.storyboard import Storyboard
 from bas_acc.plugins import Option
@@ -281,7 +282,5 @@ def _param_table(value: Any) -> dict[str, Any]:
     if isinstance(value, str):
         value = [value]
     if isinstance(value, (list, tuple)):
-        from bas_acc.openscenario.reader import parse_params
-
         return dict(parse_params([str(v) for v in value]))
     raise ConfigError(f"param must be a table of NAME = VALUE, got param={value!r}")

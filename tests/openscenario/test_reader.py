@@ -12,7 +12,8 @@ import pytest
 
 from bas_acc.config import resolve_run_config
 from bas_acc.errors import ConfigError
-from bas_acc.openscenario.reader import DATA, evaluate, read_scenario
+from bas_acc.openscenario.parameters import evaluate
+from bas_acc.openscenario.reader import DATA, read_scenario
 
 HERE = Path(__file__).parent / "data"
 ALKS_432 = (DATA / "alks" / "concrete_scenarios"
