@@ -234,6 +234,11 @@ class _Reader:
 
     def read(self) -> Scenario:
         self.mark(self.root)
+        for kind, what in (("ParameterValueDistribution", "a variation file (its cases are a "
+                            "batch: not yet supported)"), ("Catalog", "a catalogue")):  # fmt: skip
+            el = self.root.find(kind)
+            if el is not None:
+                raise self.refuse(el, f"makes {self.path.name} {what}, not a scenario to run")
         for tag in IGNORED:
             for el in self.root.findall(tag):
                 self.mark(el, deep=True)

@@ -140,3 +140,12 @@ def test_cli_param_overrides_the_declaration(tmp_path):
 
     gap = read_log(out).topic("/acc/gap")
     assert gap["D"][0] == pytest.approx(3.0 * 36 / 3.6, abs=1e-9)
+
+
+def test_a_variation_file_is_not_a_scenario():
+    path = DATA / "alks" / "alks_scenario_4_3_2_follow_lead_vehicle_emergency_brake_variation.xosc"
+    message = (f"{path.name}:7: <ParameterValueDistribution> at /OpenSCENARIO/"
+               f"ParameterValueDistribution makes {path.name} a variation file (its cases are a "
+               "batch: not yet supported), not a scenario to run")  # fmt: skip
+    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
+        read_scenario(path)
