@@ -7,7 +7,8 @@ lanes becomes the ego's lead, or stops being it, when its lateral move has cross
 the lane (its centre crosses the lane boundary); each change is a ``lead_changed`` event.
 The gap is
 the lead's rear bumper minus the ego's front bumper (catalogue boxes); ``D ≤ 0`` is a
-collision and ends the run.
+collision and ends the run, as is any entity in the ego's lane overlapping its box (one
+that cut in beside it, one from behind).
 
 Until the storyboard activates the ego's controller (``ActivateControllerAction``) the
 ego follows the file's own actions and the world drives it (:meth:`drives_follower`);
@@ -194,6 +195,16 @@ class ScenarioWorld(BaseWorld):
                 best, best_s = name, st.s
         return best
 
+    def _overlap(self) -> str | None:
+        """An entity in the ego's lane whose box overlaps the ego's along the road, if any."""
+        sb, ego = self.sb, self.scenario.ego
+        front, rear = sb.front(ego), sb.rear(ego)
+        for name in sb.states:
+            if name != ego and sb.same_lane(name, ego):
+                if sb.rear(name) < front and sb.front(name) > rear:
+                    return name
+        return None
+
     def _measure(self) -> WorldSnapshot:
         sb, ego = self.sb, self.scenario.ego
         st = sb.states[ego]
@@ -237,9 +248,16 @@ class ScenarioWorld(BaseWorld):
         if old != new:
             events.append(WorldEvent(t, "lead_changed", {
                 "old_id": old, "new_id": new, "old_gap": prev.D, "new_gap": snap.D}))  # fmt: skip
+        hit = self._overlap()
         if snap.D is not None and snap.D <= 0.0:
             self._ended = "collision"
             events.append(WorldEvent(t, "collision", {"collider": "ego", "victim": new,
+                                                      "entity": self.scenario.ego}))  # fmt: skip
+        elif hit is not None:  # one beside the ego that moved into its lane, or from behind
+            self._ended = "collision"
+            ahead = sb.states[hit].s > sb.states[self.scenario.ego].s
+            collider, victim = ("ego", hit) if ahead else (hit, "ego")
+            events.append(WorldEvent(t, "collision", {"collider": collider, "victim": victim,
                                                       "entity": self.scenario.ego}))  # fmt: skip
         elif sb.stopped:
             self._ended = "stop_trigger"

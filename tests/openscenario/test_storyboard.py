@@ -159,3 +159,26 @@ def test_without_an_activate_controller_action_the_controller_has_the_ego_from_t
     while sb.t < 1.0 - 1e-9:
         sb.step()
     assert sb.controller_active and sb.t == pytest.approx(1.0)
+
+
+def test_a_cut_in_beside_the_ego_is_a_collision_at_half_the_lane():
+    """A car 1 m ahead in the next lane moves in over 1 s (linear): it hits at t = 1.5 s."""
+    from bas_acc.openscenario.world import ScenarioWorld
+
+    change = LaneChangeAction(Dynamics("linear", "time", 1.0), 0, relative_to="Ego")
+    sc = scenario(Condition("c", "simulation_time", "greaterOrEqual", 1.0), action=change,
+                  lead_v=20.0, ego_v=20.0)  # fmt: skip
+    init = tuple((who, TeleportAction(1.0, -1, 0.0, "Ego")) if who == "Lead"
+                 and isinstance(a, TeleportAction) else (who, a) for who, a in sc.init)  # fmt: skip
+    world = ScenarioWorld(dataclasses.replace(sc, init=init), dt=DT)
+    snap = world.reset()
+    assert snap.lead is None  # beside the ego, not ahead in its lane
+    events = []
+    while snap.ended is None and snap.t < 3.0:
+        world.apply(None)
+        events += world.step()
+        snap = world.observe()
+    (hit,) = [e for e in events if e.kind == "collision"]
+    assert snap.ended == "collision"
+    assert 1.5 - 1e-9 <= hit.t <= 1.5 + DT + 1e-9
+    assert (hit.detail["collider"], hit.detail["victim"]) == ("ego", "Lead")
