@@ -149,3 +149,19 @@ def test_a_variation_file_is_not_a_scenario():
                "batch: not yet supported), not a scenario to run")  # fmt: skip
     with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
         read_scenario(path)
+
+
+@pytest.mark.parametrize("param, message", [
+    (["Speed"], "param must be NAME=VALUE, got param='Speed'"),
+    (5, "param must be a table of NAME = VALUE, got param=5"),
+])  # fmt: skip
+def test_malformed_param_refused(param, message):
+    with pytest.raises(ConfigError, match=f"^{re.escape(message)}$"):
+        resolve_run_config(world="openscenario", scenario_file=str(ALKS_432), param=param)
+
+
+def test_param_from_a_toml_table_may_be_a_number():
+    cfg = resolve_run_config(world="openscenario", scenario_file=str(ALKS_432),
+                             param={"Ego_InitSpeed_Ve0_kph": 30})  # fmt: skip
+    assert cfg.world_option("param") == {"Ego_InitSpeed_Ve0_kph": "30"}
+    assert cfg.v_desired == pytest.approx(30 / 3.6, rel=1e-15)  # the ego's Init speed

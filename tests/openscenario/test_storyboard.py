@@ -182,3 +182,28 @@ def test_a_cut_in_beside_the_ego_is_a_collision_at_half_the_lane():
     assert snap.ended == "collision"
     assert 1.5 - 1e-9 <= hit.t <= 1.5 + DT + 1e-9
     assert (hit.detail["collider"], hit.detail["victim"]) == ("ego", "Lead")
+
+
+@pytest.mark.parametrize("priority, second_starts_at", [
+    ("overwrite", 1.0),  # stops the first (still running)
+    ("parallel", 1.0),
+    ("skip", 3.0),  # waits until the first, 3 s long from t = 0, has ended
+])  # fmt: skip
+def test_event_priorities(priority, second_starts_at):
+    slow = SpeedAction(Dynamics("linear", "time", 3.0), 5.0)
+    first = Event("First", (("Slow", slow),), ALWAYS)
+    at1 = Trigger(((Condition("t1", "simulation_time", "greaterOrEqual", 1.0),),))
+    second = Event("Second", (("Hold", SpeedAction(Dynamics("step", "time", 0.0), 8.0)),), at1,
+                   priority)  # fmt: skip
+    sc = scenario(Condition("never", "simulation_time", "greaterOrEqual", 1e3))
+    story = Story("P", (Act("PA", (ManeuverGroup("PG", ("Lead",), (
+        Maneuver("PM", (first, second)),)),), ALWAYS),))  # fmt: skip
+    sb = Storyboard(dataclasses.replace(sc, stories=(*sc.stories, story)), DT)
+    while sb.t < 5.0:
+        sb.step()
+    fired = {(d["name"], d["transition"]): t for t, d in sb.fired}
+    assert fired[("Second", "start")] == pytest.approx(second_starts_at, abs=DT + 1e-9)
+    if priority == "overwrite":
+        assert fired[("First", "stop")] == pytest.approx(1.0, abs=1e-9)
+    else:
+        assert ("First", "stop") not in fired
