@@ -142,7 +142,7 @@ def run(
         str | None, typer.Option(help="lead profile, e.g. 'brake(v=30, decel=8)'")
     ] = None,
     scenario_file: Annotated[
-        Path | None, typer.Option(help="an OpenSCENARIO 1.x file (.xosc); world openscenario")
+        Path | None, typer.Option(help="an OpenSCENARIO 1.x file (.xosc), or alks:4.3.2 (shipped)")
     ] = None,
     param: Annotated[
         list[str] | None,
