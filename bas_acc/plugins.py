@@ -12,21 +12,38 @@ A package adds a controller without editing bas_acc::
     linear-cth = "my_acc.cth:LinearCTH"
 
 and ``package.module:Class`` names one directly, for quick experiments.
+
+A plugin runs inside the run's process, so what it does wrong is caught where it is
+called (:func:`plugin_call`) and becomes one :class:`PluginError` line naming the
+plugin, the call and what happened: an exception, ``sys.exit``, or a value of the
+wrong kind. The run then ends with an ``error`` event (see :mod:`bas_acc.cosim.loop`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.metadata
 import math
+import os
 import re
-from collections.abc import Iterable, Mapping
+import sys
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from bas_acc.errors import ConfigError
+from bas_acc.errors import BasAccError, ConfigError
 
-__all__ = ["Option", "Registry", "check_options"]
+__all__ = [
+    "Option",
+    "PluginError",
+    "Registry",
+    "check_options",
+    "failure",
+    "plugin_call",
+    "plugin_name",
+    "stdout_to_stderr",
+]
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 _REFERENCE = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
@@ -134,16 +151,117 @@ def check_options(owner: str, declared: Iterable[Option], given: dict[str, Any])
     return out
 
 
+class PluginError(BasAccError, RuntimeError):
+    """A plugin raised, called ``sys.exit`` or returned what it must not: the run ends."""
+
+
+_NAMES: dict[type, tuple[str, str]] = {}  # class -> (what, the name it was loaded by)
+
+
+def plugin_name(obj: object) -> str:
+    """``controller 'mypkg.ctrl:Bad'``: what ``obj`` is and the name it was chosen by.
+
+    A class not loaded through a :class:`Registry` is named by its module and class;
+    a wrapper (bas_acc's own, around a plugin) names what it wraps as ``__wrapped__``.
+    """
+    if not isinstance(obj, type):
+        try:
+            inner = obj.__dict__.get("__wrapped__")
+        except AttributeError:  # no instance dict
+            inner = None
+        if inner is not None:
+            return plugin_name(inner)
+    cls = obj if isinstance(obj, type) else type(obj)
+    what, name = _NAMES.get(cls, ("plugin", f"{cls.__module__}:{cls.__qualname__}"))
+    return f"{what} {name!r}"
+
+
+def _exception_text(exc: BaseException) -> str:
+    if isinstance(exc, SystemExit):
+        return f"called sys.exit({exc.code!r})"
+    text = str(exc).strip()
+    line = text.splitlines()[0] if text else ""
+    return f"raised {type(exc).__name__}" + (f": {line}" if line else "")
+
+
+def failure(
+    obj: object, call: str, exc: BaseException | str, t: float | None = None
+) -> PluginError:
+    """The :class:`PluginError` of ``obj``'s ``call`` that raised ``exc`` (or did what a text says).
+
+    ``controller 'mypkg.ctrl:Bad' step raised ZeroDivisionError: division by zero at
+    t=1.230 s``; ``t`` [s] is the run's time, when it has one.
+    """
+    what = exc if isinstance(exc, str) else _exception_text(exc)
+    at = "" if t is None else f" at t={t:.3f} s"
+    return PluginError(f"{plugin_name(obj)} {call} {what}{at}")
+
+
+def plugin_call(obj: object, call: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)``, a call into plugin ``obj``; what it raises becomes one line.
+
+    A :class:`~bas_acc.errors.BasAccError` (a world's own one-line error) and
+    ``KeyboardInterrupt`` (a signal) pass through; any other exception and
+    ``SystemExit`` become :func:`failure`.
+    """
+    try:
+        return fn(*args, **kwargs)
+    except (BasAccError, KeyboardInterrupt):
+        raise
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plugin's failure, in one line
+        raise failure(obj, call, exc) from None
+
+
+@contextlib.contextmanager
+def stdout_to_stderr(active: bool = True) -> Iterator[None]:
+    """Within (if ``active``): plugin output goes to stderr, ``--json``'s stdout stays one object.
+
+    Python's ``sys.stdout`` and file descriptor 1 (a C extension's ``printf``) both
+    point at stderr; both are put back on the way out.
+    """
+    if not active:
+        yield
+        return
+    saved = None
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stderr.flush()
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _load_error(exc: BaseException) -> str:
+    """``SyntaxError: invalid syntax (bad.py, line 3)``: why a plugin's module did not import."""
+    if isinstance(exc, SystemExit):
+        return f"its import called sys.exit({exc.code!r})"
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
+
+
 class Registry:
     """Named plugin classes from the entry-point group ``group`` (``what``: for messages).
 
     :meth:`load` also takes ``package.module:Class``. The entry points are read
     once, on first use; two packages registering one name is an error naming both.
+    A class that lacks a name of ``contract`` is refused when loaded (``hint``
+    ends that message: what to implement or subclass).
     """
 
-    def __init__(self, group: str, what: str) -> None:
+    def __init__(
+        self, group: str, what: str, contract: tuple[str, ...] = (), hint: str = ""
+    ) -> None:
         self.group = group
         self.what = what
+        self.contract = contract
+        self.hint = hint
         self._entries: dict[str, importlib.metadata.EntryPoint] | None = None
         self._loaded: dict[str, type] = {}
 
@@ -180,10 +298,10 @@ class Registry:
         if name in entries:
             try:
                 cls = entries[name].load()
-            except Exception as exc:  # a broken plugin: say which, in one line
+            except (Exception, SystemExit) as exc:  # noqa: BLE001 - a broken plugin, one line
                 raise ConfigError(
                     f"{self.what} {name!r} ({entries[name].value}) cannot be loaded: "
-                    f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+                    f"{_load_error(exc)}"
                 ) from None
         elif _REFERENCE.match(name):
             module, _, attr = name.partition(":")
@@ -191,6 +309,10 @@ class Registry:
                 cls = getattr(importlib.import_module(module), attr)
             except (ImportError, AttributeError) as exc:
                 raise ConfigError(f"{self.what} {name!r} cannot be loaded: {exc}") from None
+            except (Exception, SystemExit) as exc:  # noqa: BLE001 - its import raised
+                raise ConfigError(
+                    f"{self.what} {name!r} cannot be loaded: {_load_error(exc)}"
+                ) from None
         else:
             raise ConfigError(
                 f"{self.what} must be one of {', '.join(self.names())} or package.module:Class, "
@@ -198,7 +320,15 @@ class Registry:
             )
         if not isinstance(cls, type):
             raise ConfigError(f"{self.what} {name!r} must name a class, got {cls!r}")
+        missing = [attr for attr in self.contract if not hasattr(cls, attr)]
+        if missing:
+            raise ConfigError(
+                f"{self.what} {name!r} ({cls.__module__}:{cls.__qualname__}) is not a "
+                f"{self.what}: it lacks {', '.join(missing)}"
+                + (f" ({self.hint})" if self.hint else "")
+            )
         self._loaded[name] = cls
+        _NAMES.setdefault(cls, (self.what, name))
         return cls
 
     def options(self, name: str) -> tuple[Option, ...]:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from bas_acc.config import RunConfig, make_run_config
+from bas_acc.cosim.world import WorldSnapshot
 from bas_acc.disturbances import Channel, make_disturbance
 from bas_acc.errors import ConfigError, WorldError
 from bas_acc.outputs import write_atomic
@@ -250,6 +251,7 @@ class _SafetyWatch:
 
     def __init__(self, world: Any, tau_d: float) -> None:
         self._world, self._tau_d = world, tau_d
+        self.__wrapped__ = world  # errors name the world (bas_acc.plugins.plugin_name)
         self.min_h, self.violated = math.inf, False
 
     def __getattr__(self, name: str) -> Any:
@@ -262,7 +264,7 @@ class _SafetyWatch:
         return self._seen(self._world.observe())
 
     def _seen(self, snap: Any) -> Any:
-        if snap.D is not None:
+        if isinstance(snap, WorldSnapshot) and snap.D is not None:  # else the loop says what
             h = snap.D - self._tau_d * snap.ego_v
             self.min_h = min(self.min_h, h)
             self.violated = self.violated or h <= 0.0
@@ -278,6 +280,7 @@ class _BarrierWatch:
 
     def __init__(self, controller: Any) -> None:
         self._controller = controller
+        self.__wrapped__ = controller  # errors name the controller
         barrier = getattr(controller, "barrier_state", None)
         self._z: Callable[[], float | None] = (
             (lambda: barrier()[0]) if barrier is not None

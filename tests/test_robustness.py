@@ -182,7 +182,13 @@ def test_a_run_that_fails_in_a_worker_stops_the_sweep_with_one_line(tmp_path, mo
     cfg = SweepConfig(base=make_run_config(**NEAR), amplitudes=(1.0,), seeds=(0, 1, 2),
                       controllers=controllers, holds=(0.1,))  # fmt: skip
     point = re.escape("robustness run sweep_breaks:Breaks-K2 (hold 0.1 s, amplitude 1, seed ")
-    why = re.escape(") failed: RuntimeError: broken on purpose")
+    why = (
+        re.escape(
+            ") failed: PluginError: controller 'sweep_breaks:Breaks' step raised RuntimeError: "
+            "broken on purpose at t="
+        )
+        + r"\d+\.\d{3} s"
+    )
     before = set(_children(os.getpid()))  # other tests' helpers (a Dask cluster...) may live on
     with pytest.raises(WorldError, match=f"^{point}[012]{why}$"):  # whichever seed fails first
         run_sweep(cfg, workers=2)

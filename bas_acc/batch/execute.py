@@ -4,9 +4,11 @@
 any picklable object with an ``id`` and a ``run()`` that returns its row (a
 dict with ``id`` and ``status``, see :class:`Task`); :class:`RunTask` is a
 batch's run, and :mod:`bas_acc.robustness` sends its own seeds the same way.
-It never raises for a failing task: an exception, a SUMO failure or a timeout
-becomes a row with ``status`` ``failed`` or ``timeout`` and a one-line
-``error``. The log
+It never raises for a failing task: an exception, a SUMO failure, a plugin
+that raises or returns what it must not, or a timeout becomes a row with
+``status`` ``failed`` or ``timeout`` and a one-line ``error``. A run whose
+plugin step does not return after SIGTERM is ended by the watchdog of
+:mod:`bas_acc.interrupt`; its unfinished log is removed. The log
 is written to a temporary name and renamed when complete, so a killed worker
 leaves no half-written ``<id>.mcap``. libsumo holds one simulation per process,
 so runs in one process are serialized by a lock (a Dask worker with several
@@ -152,6 +154,7 @@ def execute_task(task: Task) -> dict[str, Any]:
 def _execute(task: RunTask) -> dict[str, Any]:
     from bas_acc.analysis.summary import summarize
     from bas_acc.cosim.run import run
+    from bas_acc.interrupt import on_abandon
 
     t0 = time.perf_counter()
     scratch: tempfile.TemporaryDirectory[str] | None = None
@@ -168,10 +171,17 @@ def _execute(task: RunTask) -> dict[str, Any]:
         if time.perf_counter() > deadline:
             raise RunTimeout(f"timed out after {task.timeout_s:g} s (at t = {t:.2f} s simulated)")
 
+    def abandon(_signum: int, _frame: Any) -> str:  # the process ends in a step: no row
+        tmp.unlink(missing_ok=True)
+        if scratch is not None:
+            scratch.cleanup()
+        return "the batch run's unfinished log is removed"
+
     row: dict[str, Any] = {"id": task.id, "status": "ok", "error": None}
     try:
         try:
-            outcome = run(task.config, out=tmp, progress=watch)
+            with on_abandon(abandon):
+                outcome = run(task.config, out=tmp, progress=watch)
             if outcome.result.reason == INTERRUPTED:
                 tmp.unlink(missing_ok=True)
                 return {"id": task.id, "status": INTERRUPTED, "error": None}

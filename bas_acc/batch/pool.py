@@ -42,7 +42,7 @@ from typing import Any
 
 from bas_acc.batch.execute import INTERRUPTED, Task, failed_row
 from bas_acc.errors import WorldFatalError
-from bas_acc.interrupt import PENDING, Interrupted
+from bas_acc.interrupt import PENDING, Interrupted, grace
 
 __all__ = ["run_local", "hard_limit_s", "default_workers"]
 
@@ -173,84 +173,86 @@ def run_local(
         else:
             pending.appendleft(task)
 
-    try:
-        while True:
-            if PENDING:  # SIGINT/SIGTERM to the parent: stop cleanly, then say so
-                _stop_all(pool, on_row)
-                raise Interrupted(PENDING[0])
-            for i, w in enumerate(pool):
-                if w.ready and w.task is None and pending:
-                    try:
-                        w.give(pending[0])
-                    except OSError:  # died between "ready" and its task: replace it
+    # the pool stops in a bounded time by itself: the signal watchdog waits for it
+    with grace(STOP_GRACE_S + 10.0):
+        try:
+            while True:
+                if PENDING:  # SIGINT/SIGTERM to the parent: stop cleanly, then say so
+                    _stop_all(pool, on_row)
+                    raise Interrupted(PENDING[0])
+                for i, w in enumerate(pool):
+                    if w.ready and w.task is None and pending:
+                        try:
+                            w.give(pending[0])
+                        except OSError:  # died between "ready" and its task: replace it
+                            w.task = None
+                            w.kill()
+                            pool[i] = _Worker()
+                            continue
+                        pending.popleft()
+                busy = [w for w in pool if w.task is not None]
+                if not busy and not pending:
+                    return
+                # a worker that dies closes its socket: its connection becomes readable (EOF)
+                waiting = [w.conn for w in pool if w.task is not None or not w.ready]
+                readable = set(mpc.wait(waiting, timeout=_POLL_S))
+                now = time.perf_counter()
+                for i, w in enumerate(pool):
+                    message: Any = None
+                    if w.conn in readable:
+                        try:
+                            message = w.conn.recv()
+                        except (EOFError, OSError):
+                            message = None
+                    if message == _READY:
+                        w.ready = True
+                        continue
+                    task = w.task
+                    elapsed = now - w.started
+                    if message is not None and task is not None:
                         w.task = None
+                        if isinstance(message, dict) and message.get("status") == INTERRUPTED:
+                            w.kill()  # it exits after an interrupted run
+                            interrupted(task, "worker process interrupted", elapsed)
+                            pool[i] = _Worker()
+                            continue
+                        on_row(message)
+                        continue
+                    if w.conn in readable:  # EOF: the worker died
+                        code = w.exit_code()
                         w.kill()
-                        pool[i] = _Worker()
-                        continue
-                    pending.popleft()
-            busy = [w for w in pool if w.task is not None]
-            if not busy and not pending:
-                return
-            # a worker that dies closes its socket: its connection becomes readable (EOF)
-            waiting = [w.conn for w in pool if w.task is not None or not w.ready]
-            readable = set(mpc.wait(waiting, timeout=_POLL_S))
-            now = time.perf_counter()
-            for i, w in enumerate(pool):
-                message: Any = None
-                if w.conn in readable:
-                    try:
-                        message = w.conn.recv()
-                    except (EOFError, OSError):
-                        message = None
-                if message == _READY:
-                    w.ready = True
-                    continue
-                task = w.task
-                elapsed = now - w.started
-                if message is not None and task is not None:
-                    w.task = None
-                    if isinstance(message, dict) and message.get("status") == INTERRUPTED:
-                        w.kill()  # it exits after an interrupted run
-                        interrupted(task, "worker process interrupted", elapsed)
-                        pool[i] = _Worker()
-                        continue
-                    on_row(message)
-                    continue
-                if w.conn in readable:  # EOF: the worker died
-                    code = w.exit_code()
-                    w.kill()
-                    why = f"signal {-code}" if code is not None and code < 0 else f"code {code}"
-                    if task is not None and code in _SIGNAL_CODES:
-                        interrupted(task, f"worker process interrupted ({why})", elapsed)
-                    elif task is None:
-                        start_failures += 1
-                        if start_failures >= 3:
-                            raise WorldFatalError(
-                                f"batch worker processes fail to start ({why}); "
-                                "their error is on stderr"
-                            )
+                        why = f"signal {-code}" if code is not None and code < 0 else f"code {code}"
+                        if task is not None and code in _SIGNAL_CODES:
+                            interrupted(task, f"worker process interrupted ({why})", elapsed)
+                        elif task is None:
+                            start_failures += 1
+                            if start_failures >= 3:
+                                raise WorldFatalError(
+                                    f"batch worker processes fail to start ({why}); "
+                                    "their error is on stderr"
+                                )
+                        else:
+                            on_row(failed_row(task.id, "failed", f"worker process died ({why})",
+                                              elapsed))  # fmt: skip
+                    elif task is not None and hard_limit is not None and elapsed > hard_limit:
+                        w.kill()
+                        why = f"killed after {elapsed:.0f} s (hard limit)"
+                        on_row(failed_row(task.id, "timeout", why, elapsed))
                     else:
-                        on_row(failed_row(task.id, "failed", f"worker process died ({why})",
-                                          elapsed))  # fmt: skip
-                elif task is not None and hard_limit is not None and elapsed > hard_limit:
-                    w.kill()
-                    why = f"killed after {elapsed:.0f} s (hard limit)"
-                    on_row(failed_row(task.id, "timeout", why, elapsed))
-                else:
-                    continue
-                pool[i] = _Worker()
-    finally:
-        for w in pool:
-            if w.task is not None:  # an exception left it running: let it clean up
-                w.terminate()
-            w.stop()
-        deadline = time.perf_counter() + 2.0
-        for w in pool:
-            try:
-                w.proc.wait(max(0.0, deadline - time.perf_counter()))
-            except subprocess.TimeoutExpired:
-                pass
-            w.kill()
+                        continue
+                    pool[i] = _Worker()
+        finally:
+            for w in pool:
+                if w.task is not None:  # an exception left it running: let it clean up
+                    w.terminate()
+                w.stop()
+            deadline = time.perf_counter() + 2.0
+            for w in pool:
+                try:
+                    w.proc.wait(max(0.0, deadline - time.perf_counter()))
+                except subprocess.TimeoutExpired:
+                    pass
+                w.kill()
 
 
 def default_workers() -> int:

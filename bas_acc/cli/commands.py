@@ -23,6 +23,7 @@ from bas_acc.cli.options import with_controller_options
 from bas_acc.cli.robustness import robustness_cmd
 from bas_acc.cli.tables import summary_table
 from bas_acc.errors import ConfigError, ConfigWarning
+from bas_acc.plugins import stdout_to_stderr
 from bas_acc.progress import LazyProgress
 
 __all__ = ["app", "main"]
@@ -168,6 +169,63 @@ def run(
 ) -> None:
     """Run one co-simulation and write its MCAP log (controller options: see each controller)."""
     from bas_acc.analysis import summarize
+
+    with stdout_to_stderr(as_json):  # a plugin's print (its import too) is not --json's
+        outcome, cfg, stop = _run(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego,
+                                  penetration=penetration, penetration_count=penetration_count,
+                                  controller_by_vtype=controller_by_vtype, controller=controller,
+                                  initial=initial, platoon=platoon, lead=lead,
+                                  v_desired=v_desired, tau=tau, disturbance=disturbance,
+                                  duration=duration, dt=dt, seed=seed, config=config, out=out,
+                                  record=record, log_rate=log_rate, live=live, port=port,
+                                  speed=speed, **options)  # fmt: skip
+    log = outcome.summary_log()  # kept as the run went: the log is not read back
+    if log is not None:
+        summary = summarize(log)
+        summary["path"] = None if outcome.path is None else str(outcome.path)
+    else:  # a run without a log, longer than the columns keep
+        summary = _unlogged_summary(outcome)
+    summary["wall_s"] = round(outcome.result.wall_s, 4)
+    if as_json:
+        print_json(summary)
+    else:
+        rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
+        summary_table(
+            summary,
+            f"{cfg.world} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
+        )
+    cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
+
+
+def _run(
+    *,
+    world: str | None,
+    scenario: str | None,
+    sumo_config: str | None,
+    ego: str | None,
+    penetration: str | None,
+    penetration_count: str | None,
+    controller_by_vtype: str | None,
+    controller: str | None,
+    initial: str | None,
+    platoon: str | None,
+    lead: str | None,
+    v_desired: float | None,
+    tau: float | None,
+    disturbance: list[str] | None,
+    duration: float | None,
+    dt: float | None,
+    seed: int | None,
+    config: Path | None,
+    out: Path | None,
+    record: bool | None,
+    log_rate: float | None,
+    live: bool,
+    port: int | None,
+    speed: float | None,
+    **options: Any,
+) -> tuple[Any, Any, Any]:
+    """``bas-acc run`` up to its summary: the outcome, the configuration, the signal's stop."""
     from bas_acc.config import load_run_toml, resolve_run_config
     from bas_acc.cosim.run import run as run_one
 
@@ -217,22 +275,7 @@ def run(
         progress.close()
         if view is not None:
             view.stop()
-    log = outcome.summary_log()  # kept as the run went: the log is not read back
-    if log is not None:
-        summary = summarize(log)
-        summary["path"] = None if outcome.path is None else str(outcome.path)
-    else:  # a run without a log, longer than the columns keep
-        summary = _unlogged_summary(outcome)
-    summary["wall_s"] = round(outcome.result.wall_s, 4)
-    if as_json:
-        print_json(summary)
-    else:
-        rt = cfg.duration / outcome.result.wall_s if outcome.result.wall_s > 0 else float("inf")
-        summary_table(
-            summary,
-            f"{cfg.world} · {cfg.scenario} · {cfg.controller} ({rt:.0f}× real time)",
-        )
-    cli_common.raise_if_stopped(stop, outcome)  # exit 130/143 once the summary is out
+    return outcome, cfg, stop
 
 
 @app.command()

@@ -143,6 +143,7 @@ def robustness_cmd(
     from bas_acc.config import MAX_SEED, MAX_WORKERS, load_run_toml, resolve_run_config
     from bas_acc.errors import ConfigError
     from bas_acc.interrupt import Interrupted, signals_deferred
+    from bas_acc.plugins import stdout_to_stderr
     from bas_acc.robustness import (
         SweepConfig,
         parse_controllers,
@@ -161,42 +162,43 @@ def robustness_cmd(
         raise ConfigError(
             f"workers must be an integer in [1, {MAX_WORKERS}], got workers={workers!r}"
         )
-    given: dict[str, Any] = load_run_toml(config) if config else {}
-    cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego,
-               initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, duration=duration,
-               dt=dt, seed=seed, disturbances=tuple(disturbance) if disturbance else None,
-               **options)  # fmt: skip
-    given.update({k: v for k, v in cli.items() if v is not None})
-    base = resolve_run_config(**given, record=False)
-    if base.seed + seeds - 1 > MAX_SEED:
-        raise ConfigError(
-            f"seed + seeds - 1 must be at most {MAX_SEED}, got seed={base.seed}, seeds={seeds}"
+    with stdout_to_stderr(as_json):  # a plugin's print (its import too) is not --json's
+        given: dict[str, Any] = load_run_toml(config) if config else {}
+        cli = dict(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego,
+                   initial=initial, lead=lead, v_desired=v_desired, tau_d=tau, duration=duration,
+                   dt=dt, seed=seed, disturbances=tuple(disturbance) if disturbance else None,
+                   **options)  # fmt: skip
+        given.update({k: v for k, v in cli.items() if v is not None})
+        base = resolve_run_config(**given, record=False)
+        if base.seed + seeds - 1 > MAX_SEED:
+            raise ConfigError(
+                f"seed + seeds - 1 must be at most {MAX_SEED}, got seed={base.seed}, seeds={seeds}"
+            )
+        sweep = SweepConfig(
+            base=base,
+            amplitudes=parse_floats(amplitudes, "amplitudes"),
+            seeds=tuple(range(base.seed, base.seed + seeds)),
+            controllers=parse_controllers(controllers, base.option("gains") or "K2"),
+            holds=parse_floats(hold, "hold"),
+            channel=channel,  # type: ignore[arg-type]
+            shape=shape,
+            unit=unit,
         )
-    sweep = SweepConfig(
-        base=base,
-        amplitudes=parse_floats(amplitudes, "amplitudes"),
-        seeds=tuple(range(base.seed, base.seed + seeds)),
-        controllers=parse_controllers(controllers, base.option("gains") or "K2"),
-        holds=parse_floats(hold, "hold"),
-        channel=channel,  # type: ignore[arg-type]
-        shape=shape,
-        unit=unit,
-    )
-    folder = out or Path("logs") / f"robustness-{_dt.datetime.now():%Y%m%d-%H%M%S}"
-    paths = _outputs(folder, plot, run_inputs(base, config))  # a run's input files
-    progress = LazyProgress("robustness", unit="runs", after_s=1.0)
-    try:
-        result = run_sweep(sweep, workers=workers, progress=progress.update)
-    except Interrupted as exc:
-        exc.detail = f"{exc.detail} (nothing written)".lstrip()
-        raise
-    finally:
-        progress.close()
-    result.files = {k: str(paths[k]) for k in ("csv", "png", "json")}
-    with signals_deferred() as stop:  # a signal now waits for the files to be whole
-        write_csv(result, paths["csv"])
-        plot_sweep(result, paths["png"])
-        write_json(result, paths["json"])
+        folder = out or Path("logs") / f"robustness-{_dt.datetime.now():%Y%m%d-%H%M%S}"
+        paths = _outputs(folder, plot, run_inputs(base, config))  # a run's input files
+        progress = LazyProgress("robustness", unit="runs", after_s=1.0)
+        try:
+            result = run_sweep(sweep, workers=workers, progress=progress.update)
+        except Interrupted as exc:
+            exc.detail = f"{exc.detail} (nothing written)".lstrip()
+            raise
+        finally:
+            progress.close()
+        result.files = {k: str(paths[k]) for k in ("csv", "png", "json")}
+        with signals_deferred() as stop:  # a signal now waits for the files to be whole
+            write_csv(result, paths["csv"])
+            plot_sweep(result, paths["png"])
+            write_json(result, paths["json"])
     if as_json:
         print_json(result.to_dict())
     else:

@@ -67,7 +67,12 @@ __all__ = [
 ]
 
 #: Every controller, from the entry-point group ``bas_acc.controllers`` (built-ins included).
-CONTROLLERS = Registry("bas_acc.controllers", "controller")
+CONTROLLERS = Registry(
+    "bas_acc.controllers",
+    "controller",
+    contract=("reset", "step"),
+    hint="see bas_acc.controllers.base.Controller",
+)
 
 
 def make_controller(name: str, **options: Any) -> Controller:

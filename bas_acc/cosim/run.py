@@ -6,19 +6,29 @@ world, the controller and the recorder and calls
 :func:`bas_acc.cosim.loop.simulate`. Every check happens before the first step.
 Nothing here names a world: the world class (:func:`bas_acc.cosim.world.world_class`)
 builds itself from the configuration and gives the log its attachments and metadata.
+
+The controller and the world are plugins: each call into them is guarded
+(:func:`bas_acc.plugins.plugin_call`, and the loop's own guard), so what one does
+wrong is one :class:`~bas_acc.plugins.PluginError` line and a log that ends with
+``error``; a step that does not return after a signal is stopped by
+:mod:`bas_acc.interrupt`'s watchdog, which closes the log (:func:`_abandon`).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from bas_acc.config import RunConfig, log_stride, resolve_run_config
-from bas_acc.cosim.loop import RunResult, simulate, simulate_platoon
+from bas_acc.cosim.loop import RunResult, simulate, simulate_platoon, stuck_at
 from bas_acc.errors import ConfigError, UnsafeInitialStateError
+from bas_acc.interrupt import Interrupted, on_abandon, signal_name
+from bas_acc.plugins import failure, plugin_call, plugin_name
 
 if TYPE_CHECKING:
     from bas_acc.log.live import LiveView
@@ -64,18 +74,26 @@ class RunOutcome:
 
 def build_controller(cfg: RunConfig) -> Any:
     """The controller named by the configuration, with its options and the run's v_d, τ_d."""
-    from bas_acc.controllers import make_controller
+    return _make_controller(cfg.controller, v_d=cfg.v_desired, tau_d=cfg.tau_d,
+                            **cfg.controller_options)  # fmt: skip
 
-    return make_controller(
-        cfg.controller, v_d=cfg.v_desired, tau_d=cfg.tau_d, **cfg.controller_options
-    )
+
+def _make_controller(name: str, **options: Any) -> Any:
+    """:func:`~bas_acc.controllers.make_controller`, its constructor guarded as a plugin call."""
+    from bas_acc.controllers import CONTROLLERS, make_controller
+
+    return plugin_call(CONTROLLERS.load(name), "constructor", make_controller, name, **options)
 
 
 def build_world(cfg: RunConfig, disturbance: Any = None) -> Any:
     """The world named by the configuration (its class's ``from_config``), not yet reset."""
     from bas_acc.cosim.world import world_class
 
-    return world_class(cfg.world).from_config(cfg, disturbance)
+    cls = world_class(cfg.world)
+    world = plugin_call(cls, "from_config", cls.from_config, cfg, disturbance)
+    if world is None:
+        raise failure(cls, "from_config", "returned None, expected the world")
+    return world
 
 
 def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
@@ -87,8 +105,8 @@ def default_log_path(cfg: RunConfig, folder: str | Path = "logs") -> Path:
 
 def _check_initial_state(cfg: RunConfig, world: Any) -> None:
     """The world's initial state must be safe (a simulator's is known only once it is reset)."""
-    snap = world.observe()
-    if snap.D is None:
+    snap = plugin_call(world, "observe", world.observe)
+    if getattr(snap, "D", None) is None:
         return
     v_f, D = snap.ego_v, snap.D
     h = D - cfg.tau_d * v_f
@@ -116,7 +134,16 @@ def _recorder(path: Path, meta: dict[str, Any], world: Any, **options: Any) -> R
     """
     from bas_acc.log import Recorder
 
-    return Recorder(path, meta, attachments=world.attachments(), **options)
+    attachments = plugin_call(world, "attachments", world.attachments)
+    return Recorder(path, meta, attachments=attachments, **options)
+
+
+def _metadata(world: Any) -> dict[str, Any]:
+    """What the world adds to the ``run`` metadata (a plugin's: a mapping, checked)."""
+    meta = plugin_call(world, "metadata", world.metadata)
+    if not isinstance(meta, dict):
+        raise failure(world, "metadata", f"returned {type(meta).__name__}, expected a dict")
+    return meta
 
 
 def fixed_topics(cfg: RunConfig) -> tuple[str, ...]:
@@ -124,13 +151,76 @@ def fixed_topics(cfg: RunConfig) -> tuple[str, ...]:
     return () if cfg.disturbances else ("/disturbance",)
 
 
-def _finish(recorder: Recorder | None, world: Any) -> None:
-    """Finish the log (raises if it could not be written), then close the world anyway."""
+def _finish(recorder: Recorder | None, world: Any, closing: threading.Lock) -> None:
+    """Finish the log (raises if it could not be written), then close the world anyway.
+
+    Under ``closing``, which the watchdog's :func:`_abandon` takes for good.
+    """
+    with closing:
+        try:
+            if recorder is not None:
+                recorder.finish()
+        finally:
+            plugin_call(world, "close", world.close)  # temporary folders go, whatever happened
+
+
+@contextmanager
+def _guarded(recorder: Any, world: Any, closing: threading.Lock, vehicles: int | None = None,
+             ) -> Iterator[None]:  # fmt: skip
+    """Within: a stuck step is abandoned cleanly (:func:`_abandon`); an Interrupted says where."""
+
+    def abandon(signum: int, frame: Any) -> str | None:
+        return _abandon(signum, frame, recorder, world, closing, vehicles)
+
     try:
-        if recorder is not None:
+        with on_abandon(abandon):
+            yield
+    except Interrupted as exc:
+        path = getattr(recorder, "path", None) if recorder is not None else None
+        if path is not None and not isinstance(path, str | Path):
+            path = None
+        if path is not None:
+            exc.detail = f"{exc.detail}; the log ends there: {path}".lstrip("; ")
+        raise
+
+
+def _abandon(
+    signum: int,
+    frame: Any,
+    recorder: Any,
+    world: Any,
+    closing: threading.Lock,
+    vehicles: int | None,
+) -> str | None:
+    """The watchdog's last act for a run whose step did not return: end its log, close its world.
+
+    Runs in the watchdog's thread. Only while the main thread is inside a plugin call
+    (the loop's ``doing``), so that the recorder is not written from two threads; the
+    lock is kept, so the main thread cannot finish the log as well. The world is
+    closed only when the plugin stuck is not the world itself (then its temporary
+    folders stay).
+    """
+    where = stuck_at(frame)
+    if where is None or where[2] is None or not closing.acquire(timeout=1.0):
+        return None  # not in a plugin (the recorder, a clean-up): leave it to the main thread
+    t, step, (stuck, call) = where
+    said = f"{plugin_name(stuck)} {call} did not return"
+    if recorder is not None:
+        end: dict[str, Any] = {"reason": "interrupted", "steps": step}
+        if vehicles is not None:
+            end["vehicles"] = vehicles
+        end["signal"] = signal_name(signum)
+        try:
+            recorder.event(0.0 if t is None else t, "end", end)
             recorder.finish()
-    finally:
-        world.close()  # SUMO/highway temporary folders go, whatever happened
+            said += f"; the log ends at t={t or 0.0:.2f} s: {recorder.path}"
+        except Exception:  # noqa: BLE001 - nothing more can be done for the log
+            said += "; the log could not be closed"
+    if stuck is not world:
+        closer = threading.Thread(target=world.close, daemon=True)
+        closer.start()
+        closer.join(2.0)
+    return said
 
 
 def run(
@@ -167,15 +257,16 @@ def run(
         disturbance = make_disturbance(cfg.disturbances, seed=cfg.seed, dt=cfg.dt)
     world = build_world(cfg, disturbance)
     recorder = None
+    closing = threading.Lock()
     try:
         from bas_acc.log.columns import StepColumns
 
-        first = world.reset(seed=cfg.seed)
+        first = plugin_call(world, "reset", world.reset, seed=cfg.seed)
         _check_initial_state(cfg, world)
         meta = cfg.to_dict()
         if disturbance is not None:
             meta["disturbances_resolved"] = disturbance.describe()
-        meta.update(world.metadata())
+        meta.update(_metadata(world))
         stride = log_stride(cfg)
         if stride > 1:
             meta["log_decimation"] = {"rate_hz": cfg.log_rate, "every_steps": stride}
@@ -196,20 +287,21 @@ def run(
             recorder.start()
             sink = recorder if stride == 1 else Decimated(recorder, stride)
             sink = sink if live is None else live.paced(sink)
-        result = simulate(
-            world,
-            controller,
-            duration=cfg.duration,
-            tau_d=cfg.tau_d,
-            recorder=sink,
-            disturbance=disturbance,
-            seed=cfg.seed,
-            initial=first,
-            follower_driven_by_world=bool(cfg.simulator_model),
-            progress=progress,
-        )
+        with _guarded(recorder, world, closing):
+            result = simulate(
+                world,
+                controller,
+                duration=cfg.duration,
+                tau_d=cfg.tau_d,
+                recorder=sink,
+                disturbance=disturbance,
+                seed=cfg.seed,
+                initial=first,
+                follower_driven_by_world=bool(cfg.simulator_model),
+                progress=progress,
+            )
     finally:
-        _finish(recorder, world)
+        _finish(recorder, world, closing)
     return RunOutcome(config=cfg, result=result, path=path, columns=columns)
 
 
@@ -218,14 +310,13 @@ def platoon_controllers(cfg: RunConfig, n: int, names: list[str] | None = None) 
 
     ``names`` default to ``cfg.controllers`` (one name: all of them).
     """
-    from bas_acc.controllers import make_controller
-
     if names is None:
         names = list(cfg.controllers if len(cfg.controllers) == n else cfg.controllers * n)
     return [
-        make_controller(name, v_d=cfg.v_desired, tau_d=cfg.tau_d, **cfg.controller_options_of(name))
+        _make_controller(name, v_d=cfg.v_desired, tau_d=cfg.tau_d,
+                         **cfg.controller_options_of(name))
         for name in names
-    ]
+    ]  # fmt: skip
 
 
 def _run_platoon(
@@ -250,9 +341,10 @@ def _run_platoon(
     controllers = platoon_controllers(cfg, n, names)
     driven = [bool(getattr(c, "simulator_model", "")) for c in controllers]
     recorder = None
+    closing = threading.Lock()
     try:
         if vehicles is None:
-            world.reset(seed=cfg.seed)
+            plugin_call(world, "reset", world.reset, seed=cfg.seed)
             _check_initial_state(cfg, world)
             vehicles = tuple(f"f{i}" for i in range(1, n + 1))
         path = _log_path(cfg, out)
@@ -260,23 +352,24 @@ def _run_platoon(
             from bas_acc.log.scene import VEHICLE_LENGTH
 
             meta = cfg.to_dict()
-            meta.update(world.metadata())
+            meta.update(_metadata(world))
             meta["vehicle_length"] = VEHICLE_LENGTH
             meta["vehicles"] = list(vehicles)  # the namespaces, in string order
             if names is not None:
                 meta["vehicle_controllers"] = dict(zip(vehicles, names, strict=True))
             recorder = _recorder(path, meta, world, vehicles=list(vehicles), omit=fixed_topics(cfg))
             recorder.start()
-        result = simulate_platoon(
-            world,
-            controllers,
-            duration=cfg.duration,
-            tau_d=cfg.tau_d,
-            recorder=recorder,
-            seed=cfg.seed,
-            driven_by_world=driven,
-            progress=progress,
-        )
+        with _guarded(recorder, world, closing, n):
+            result = simulate_platoon(
+                world,
+                controllers,
+                duration=cfg.duration,
+                tau_d=cfg.tau_d,
+                recorder=recorder,
+                seed=cfg.seed,
+                driven_by_world=driven,
+                progress=progress,
+            )
     finally:
-        _finish(recorder, world)
+        _finish(recorder, world, closing)
     return RunOutcome(config=cfg, result=result, path=path)

@@ -226,14 +226,16 @@ class BaseWorld:
         self.close()
 
 
-#: Every world, from the entry-point group ``bas_acc.worlds`` (built-ins included).
-WORLDS = Registry("bas_acc.worlds", "world")
-
 _CONTRACT = (
     "options", "simulator_models", "scripted_lead", "run_defaults", "resolve_options",
     "from_config", "attachments", "metadata", "reset", "observe", "apply", "step", "close",
     "__enter__", "__exit__",
 )  # fmt: skip
+
+#: Every world, from the entry-point group ``bas_acc.worlds`` (built-ins included).
+WORLDS = Registry(
+    "bas_acc.worlds", "world", contract=_CONTRACT, hint="subclass bas_acc.cosim.world.BaseWorld"
+)
 _CHECKED: dict[type, type] = {}
 
 
@@ -243,15 +245,9 @@ def world_class(name: str) -> type[BaseWorld]:
     Raises :class:`~bas_acc.errors.ConfigError` in one line for an unknown name, a
     class that cannot be loaded, or one that lacks part of the contract.
     """
-    cls = WORLDS.load(name)
+    cls = WORLDS.load(name)  # its contract checked
     if cls in _CHECKED:
         return _CHECKED[cls]
-    missing = [attr for attr in _CONTRACT if not hasattr(cls, attr)]
-    if missing:
-        raise ConfigError(
-            f"world {name!r} ({cls.__module__}:{cls.__qualname__}) is not a world: it lacks "
-            f"{', '.join(missing)} (subclass bas_acc.cosim.world.BaseWorld)"
-        )
     WORLDS.options(name)  # every option an Option
     _CHECKED[cls] = cls
     return cls  # type: ignore[return-value]

@@ -28,6 +28,7 @@ and the recorder raises one :class:`LogError` naming the file and the reason:
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import linecache
 import logging
@@ -390,6 +391,8 @@ class Recorder:
         self._bind(self._context)
         if self._failure is not None:  # failed while binding: the channel records went nowhere
             self._report(None)
+        with contextlib.suppress(OSError):  # on disk now: a killed run leaves a readable start
+            self._sink.flush()  # (a failure is kept by the sink: the next write reports it)
         self._scene_period_ns = round(1e9 / self.scene_hz)
         self._next_scene_ns = -1
         self._next_flush_ns = FLUSH_INTERVAL_NS
