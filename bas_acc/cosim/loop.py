@@ -154,6 +154,21 @@ def _bad_values(
     return None
 
 
+def _bad_platoon(world: object, top: object, snaps: object, n: int, t: float | None
+                 ) -> PluginError | None:  # fmt: skip
+    """:func:`_bad_values` of a platoon's world: its clock snapshot and one snapshot a vehicle."""
+    why = _bad_snapshot(top)
+    if why is not None:
+        return failure(world, "observe", f"returned {why}", t)
+    if not isinstance(snaps, (list, tuple)) or len(snaps) != n:
+        got = _what(snaps) if not isinstance(snaps, (list, tuple)) else f"{len(snaps)} snapshots"
+        return failure(world, "observe_vehicles", f"returned {got}, expected {n} snapshots", t)
+    for snap in snaps:
+        if (why := _bad_snapshot(snap)) is not None:
+            return failure(world, "observe_vehicles", f"returned {why}", t)
+    return None
+
+
 def _clock_error(world: object, t: float, t_new: float, dt: float) -> PluginError:
     return failure(
         world,
@@ -272,7 +287,9 @@ def simulate(
             recorder.event(t, kind, detail)
 
     # what the loop is calling now (the watchdog of bas_acc.interrupt and the error read it)
-    C_STEP, C_STATE = (controller, "step"), (controller, "barrier_state")
+    C_STEP = (controller, "step")
+    C_STATE = (controller, "barrier_state" if hasattr(controller, "barrier_state") else
+               "internal_state")  # fmt: skip
     W_APPLY, W_STEP, W_OBSERVE = (world, "apply"), (world, "step"), (world, "observe")
     W_TRAFFIC = (world, "traffic")
     doing: tuple[object, str] | None = (world, "reset")
@@ -489,7 +506,7 @@ def simulate_platoon(
 
         world = AnalyticPlatoon(world, len(controllers), vehicle_length=vehicle_length,
                                 params=params)  # fmt: skip
-    dt = world.dt
+    dt = _world_dt(world)
     names = list(world.vehicles)
     n = len(names)
     if len(controllers) != n:
@@ -511,6 +528,7 @@ def simulate_platoon(
     doing: tuple[object, str] | None = (world, "reset")
     t: float | None = None
     step = 0
+    top = snaps = None
     lo, hi = dt * (1.0 - _CLOCK_TOL), dt * (1.0 + _CLOCK_TOL)
     try:
         top = _snapshot(world, "reset", world.reset(seed=seed), None)
@@ -680,7 +698,9 @@ def simulate_platoon(
                 progress(t)
     except BaseException as exc:  # noqa: BLE001 - the log ends with it, then it goes on
         end = {"steps": step, "vehicles": n}
-        raise _ended_by(exc, doing, t, end, emit, lambda: None) from None
+        raise _ended_by(
+            exc, doing, t, end, emit, lambda: _bad_platoon(world, top, snaps, n, t)
+        ) from None
     t_end = t
     for i in range(n):
         if in_violation[i]:
