@@ -15,7 +15,8 @@ ignores (``nohup``):
   steps and ends the run with an ``end`` event ``reason="interrupted"``; SUMO's
   start-up and the batch pool call :func:`check` (raises :class:`Interrupted`)
   or :func:`pending` at their own safe points. So a signal never lands in the
-  middle of a step, a log record, a row or a clean-up.
+  middle of a step, a log record, a row or a clean-up, unless the work does not
+  reach its safe point in time (below).
 
 A step that does not come back (a plugin's controller or world blocked in
 ``time.sleep``, a busy loop, a C call) cannot reach a safe point, so the outermost
