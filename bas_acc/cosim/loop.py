@@ -82,14 +82,21 @@ def _world_dt(world: object) -> float:
     return float(dt)  # type: ignore[arg-type]
 
 
-def _bad_snapshot(snap: object) -> str | None:
-    """Why ``snap`` is not a usable :class:`WorldSnapshot` (None: it is)."""
+def _bad_snapshot(snap: object, clock: bool = False) -> str | None:
+    """Why ``snap`` is not a usable :class:`WorldSnapshot` (None: it is).
+
+    ``clock``: a many-vehicle world's own snapshot, of which only ``t`` and ``ended`` count.
+    """
     if not isinstance(snap, WorldSnapshot):
         return f"{_what(snap)}, expected a WorldSnapshot"
-    for name in ("t", "ego_x", "ego_v", "ego_a"):
+    if snap.ended is not None and not isinstance(snap.ended, str):
+        return f"a WorldSnapshot with ended={snap.ended!r}, expected a reason string or None"
+    for name in ("t",) if clock else ("t", "ego_x", "ego_v", "ego_a"):
         value = getattr(snap, name)
         if not _real(value):
             return f"a WorldSnapshot with {name}={value!r}, expected a finite number"
+    if clock:
+        return None
     if snap.D is not None and not _real(snap.D):
         return f"a WorldSnapshot with D={snap.D!r}, expected a finite number or None"
     lead = snap.lead
@@ -99,14 +106,14 @@ def _bad_snapshot(snap: object) -> str | None:
         for name, value in zip(("x", "v", "a"), lead[1:], strict=True):
             if not _real(value):
                 return f"a WorldSnapshot whose lead has {name}={value!r}, expected a finite number"
-    if snap.ended is not None and not isinstance(snap.ended, str):
-        return f"a WorldSnapshot with ended={snap.ended!r}, expected a reason string or None"
     return None
 
 
-def _snapshot(world: object, call: str, snap: Any, t: float | None) -> WorldSnapshot:
+def _snapshot(
+    world: object, call: str, snap: Any, t: float | None, clock: bool = False
+) -> WorldSnapshot:
     """``snap`` if it is a usable snapshot, else the world's :class:`PluginError`."""
-    why = _bad_snapshot(snap)
+    why = _bad_snapshot(snap, clock)
     if why is not None:
         raise failure(world, call, f"returned {why}", t)
     return snap  # type: ignore[no-any-return]
@@ -157,14 +164,15 @@ def _bad_values(
 def _bad_platoon(world: object, top: object, snaps: object, n: int, t: float | None
                  ) -> PluginError | None:  # fmt: skip
     """:func:`_bad_values` of a platoon's world: its clock snapshot and one snapshot a vehicle."""
-    why = _bad_snapshot(top)
+    why = _bad_snapshot(top, clock=True)
     if why is not None:
         return failure(world, "observe", f"returned {why}", t)
     if not isinstance(snaps, (list, tuple)) or len(snaps) != n:
         got = _what(snaps) if not isinstance(snaps, (list, tuple)) else f"{len(snaps)} snapshots"
         return failure(world, "observe_vehicles", f"returned {got}, expected {n} snapshots", t)
-    for snap in snaps:
-        if (why := _bad_snapshot(snap)) is not None:
+    for snap in snaps:  # a vehicle that has left may report NaN: its stream has ended
+        ended = getattr(snap, "ended", None)
+        if (why := _bad_snapshot(snap, clock=ended is not None)) is not None:
             return failure(world, "observe_vehicles", f"returned {why}", t)
     return None
 
@@ -531,7 +539,7 @@ def simulate_platoon(
     top = snaps = None
     lo, hi = dt * (1.0 - _CLOCK_TOL), dt * (1.0 + _CLOCK_TOL)
     try:
-        top = _snapshot(world, "reset", world.reset(seed=seed), None)
+        top = _snapshot(world, "reset", world.reset(seed=seed), None, clock=True)
         t0 = top.t
         doing = (world, "observe_vehicles")
         snaps = world.observe_vehicles()
@@ -681,7 +689,7 @@ def simulate_platoon(
             snaps = world.observe_vehicles()
             doing = None
             if top.__class__ is not WorldSnapshot:
-                top = _snapshot(world, "observe", top, t)
+                top = _snapshot(world, "observe", top, t, clock=True)
             if not lo < top.t - t0 - t < hi:  # also NaN
                 raise _clock_error(world, t, top.t - t0, dt)
             t = top.t - t0
