@@ -452,10 +452,20 @@ def stuck_runs(site, tmp_path_factory) -> dict[str, tuple[float, int, str, Path,
                 sent[case] = time.monotonic()
                 del waiting[case]
         time.sleep(0.02)
+    assert not waiting, f"{sorted(waiting)}: the plugin never blocked"
+    gone: dict[str, float] = {}  # when each process was seen gone
+    until = max(sent.values()) + LIVENESS_S + 30
+    while len(gone) < len(started) and time.monotonic() < until:
+        for case, (_folder, _mark, proc) in started.items():
+            if case not in gone and proc.poll() is not None:
+                gone[case] = time.monotonic()
+        time.sleep(0.02)
     for case, (folder, _mark, proc) in started.items():
-        assert case in sent, f"{case}: the plugin never blocked"
-        code, _out, err = _finish(proc, timeout=LIVENESS_S + 30)
-        results[case] = (time.monotonic() - sent[case], code, err, folder / "run.mcap", folder)
+        if case not in gone:  # past the bound: its test fails on `took`
+            proc.kill()
+        code, _out, err = _finish(proc)
+        took = gone.get(case, float("inf")) - sent[case]
+        results[case] = (took, code, err, folder / "run.mcap", folder)
     return results
 
 
