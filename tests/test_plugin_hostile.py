@@ -172,6 +172,9 @@ def site(tmp_path_factory) -> Path:
     (pkg / "ctrl.py").write_text(CONTROLLERS)
     (pkg / "world.py").write_text(WORLDS)
     (pkg / "broken.py").write_text("def oops(:\n    pass\n")
+    (pkg / "noisy.py").write_text(  # prints when imported: in the parent, checking the spec
+        "print('imported noisily')\nfrom bas_acc.controllers.pid import PID as Noisy\n"
+    )
     return root
 
 
@@ -343,11 +346,19 @@ def test_plugin_output_never_reaches_the_json_stdout(site, tmp_path):
     sweep = _start(site, tmp_path / "sweep", "robustness", "--controllers", f"{CTRL}:Prints",
                    "--seeds", "1", "--amplitudes", "0", "--duration", "0.05", "-o", "out",
                    "--json")  # fmt: skip
+    spec = tmp_path / "batch" / "spec.toml"
+    spec.parent.mkdir()
+    spec.write_text(BATCH_SPEC.replace("60.0", "0.05").format(controller=f"{PKG}.noisy:Noisy"))
+    batch = _start(site, tmp_path / "batch", "batch", str(spec), "--workers", "1", "-o", "out",
+                   "--json")  # fmt: skip
     for proc, key in ((run, "duration_s"), (sweep, "sweep")):
         code, out, err = _finish(proc)
         assert code == 0, err
         assert key in json.loads(out)  # the whole stdout is one JSON object
         assert "hello from the plugin" in err and "raw fd 1" in err  # its output: on stderr
+    code, out, err = _finish(batch)
+    assert code == 0, err
+    assert json.loads(out)["ok"] == 1 and "imported noisily" in err
     steps = round(0.05 / DT) + 1
     assert read_log(tmp_path / "run" / "run.mcap").counts["/ego/state"] == steps
 

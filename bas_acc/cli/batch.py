@@ -24,6 +24,7 @@ from typer.core import TyperGroup
 
 from bas_acc.cli.common import one_line_errors, print_json
 from bas_acc.interrupt import Interrupted, signals_deferred
+from bas_acc.plugins import stdout_to_stderr
 from bas_acc.progress import LazyProgress, LazyStatus
 
 __all__ = ["batch_app", "batch_run_cmd", "batch_report_cmd", "main"]
@@ -88,7 +89,8 @@ def batch_run_cmd(
     if retry_failed and not resume:
         raise ConfigError("--retry-failed needs --resume")
     # every run is resolved and checked first: about 0.3 ms a run (a minute per 200 000)
-    with LazyStatus(f"checking the runs of {spec.name}"):
+    # a plugin's output (its import) goes to stderr: --json's stdout is one object
+    with LazyStatus(f"checking the runs of {spec.name}"), stdout_to_stderr(as_json):
         plan = load_batch_spec(spec)
     for warning in plan.warnings:
         typer.echo(f"warning: {spec}: {warning}", err=True)
@@ -102,7 +104,8 @@ def batch_run_cmd(
         return
     bar = LazyProgress(plan.name, unit="runs", after_s=0.0)
     try:
-        with signals_deferred() as stop:  # the pool stops its workers cleanly on a signal
+        # the pool stops its workers cleanly on a signal
+        with stdout_to_stderr(as_json), signals_deferred() as stop:
             result = run_batch(
                 plan, out, workers=workers, scheduler=scheduler, resume=resume,
                 retry_failed=retry_failed,
