@@ -159,6 +159,12 @@ WORLDS = textwrap.dedent(
             if self.observe().t > AT:
                 raise KeyError("lane")
             return super().step()
+
+
+    class NoneObserve(AnalyticWorld):
+        def observe(self):
+            s = super().observe()
+            return None if s.t > AT else s
     """
 )
 
@@ -290,6 +296,13 @@ FAILS = {
         # the world's t is 2 dt behind once past AT: from AT (the last good step) to AT - dt
         f"world '{PKG}.world:BackClock' step moved its clock from t={AT:.3f} s to "
         f"t={AT - DT:.3f} s, expected t={AT + DT:.3f} s (one step of dt={DT:g} s)",
+        True,
+    ),
+    "world observe returns None": (
+        ["--world", f"{PKG}.world:NoneObserve"],
+        # after the step from AT: the run's time is still that step's
+        f"world '{PKG}.world:NoneObserve' observe returned None, expected a WorldSnapshot "
+        f"at t={AT:.3f} s",
         True,
     ),
     "world step raises": (
