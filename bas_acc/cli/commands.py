@@ -183,7 +183,8 @@ def run(
     from bas_acc.analysis import summarize
 
     with stdout_to_stderr(as_json):  # a plugin's print (its import too) is not --json's
-        outcome, cfg, stop = _run(world=world, scenario=scenario, sumo_config=sumo_config, ego=ego,
+        outcome, cfg, stop = _run(world=world, scenario_file=scenario_file, param=param,
+                                  scenario=scenario, sumo_config=sumo_config, ego=ego,
                                   penetration=penetration, penetration_count=penetration_count,
                                   controller_by_vtype=controller_by_vtype, controller=controller,
                                   initial=initial, platoon=platoon, lead=lead,
@@ -212,6 +213,8 @@ def run(
 def _run(
     *,
     world: str | None,
+    scenario_file: Path | None,
+    param: list[str] | None,
     scenario: str | None,
     sumo_config: str | None,
     ego: str | None,
