@@ -26,6 +26,7 @@ from bas_acc.cli.logs import check_cmd, export_cmd, inspect_cmd, layout_cmd, plo
 from bas_acc.cli.openacc import openacc_cmd
 from bas_acc.cli.options import with_controller_options
 from bas_acc.cli.robustness import robustness_cmd
+from bas_acc.cli.serve import serve_cmd, token_app
 from bas_acc.cli.tables import summary_table
 from bas_acc.errors import ConfigError, ConfigWarning
 from bas_acc.progress import LazyProgress
@@ -358,6 +359,8 @@ app.command("layout")(layout_cmd)
 app.command("openacc")(openacc_cmd)
 app.command("robustness")(robustness_cmd)
 app.add_typer(batch_app, name="batch")
+app.command("serve")(serve_cmd)
+app.add_typer(token_app, name="token")
 
 
 def main() -> None:
