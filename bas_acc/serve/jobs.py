@@ -127,6 +127,9 @@ class Runner:
             self.store.finish(task.id, "done")
             return False
         if cancelling:
+            p = read_progress(self.run_folder(task.id))
+            if p is not None:
+                self.store.progress(task.id, p)  # how far it got
             self.store.finish(task.id, "cancelled", "cancelled while it ran")
         elif row is not None and row.get("status") != INTERRUPTED:
             self.store.finish(task.id, "failed", row.get("error") or row.get("status"))

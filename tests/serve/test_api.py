@@ -41,14 +41,16 @@ def test_token_create_stores_only_the_hash(server):
 def test_health_needs_no_token_and_the_rest_does(server):
     with server.client(None) as anon:
         assert anon.get("/health").json()["status"] == "ok"
-        for method, path in (("GET", "/runs"), ("POST", "/runs"), ("GET", "/scenarios"),
-                             ("GET", "/batches"), ("DELETE", "/runs/0123456789abcdef")):  # fmt: skip
+        routes = (("GET", "/runs"), ("POST", "/runs"), ("GET", "/scenarios"),
+                  ("GET", "/batches"), ("DELETE", "/runs/0123456789abcdef"))  # fmt: skip
+        for method, path in routes:
             r = anon.request(method, path)
             assert r.status_code == 401, (method, path, r.text)
             assert r.headers["www-authenticate"] == "Bearer"
-        bad = {"Authorization": "Bearer " + server.tokens["alice"][:-1] + "x"}
-        assert anon.get("/runs", headers=bad).status_code == 401
-        assert anon.get("/runs", headers={"Authorization": server.tokens["alice"]}).status_code == 401
+        token = server.tokens["alice"]
+        wrong = token[:-1] + ("x" if token[-1] != "x" else "y")
+        for header in (f"Bearer {wrong}", token, f"Basic {token}", "Bearer"):
+            assert anon.get("/runs", headers={"Authorization": header}).status_code == 401
         assert "/runs/{job_id}/summary" in anon.get("/openapi.json").json()["paths"]
 
 
@@ -164,8 +166,9 @@ def test_bad_input_is_the_cli_message_and_nothing_is_queued(server):
         unknown = c.post("/runs", json={"world": "analytic", "speed_limit": 3})
         assert unknown.status_code == 422
         assert unknown.json()["detail"].startswith("unknown run option 'speed_limit'; allowed: ")
-        malformed = c.post("/runs", content=b'{"world": ', headers={"content-type":
-                                                                      "application/json"})
+        malformed = c.post(
+            "/runs", content=b'{"world": ', headers={"content-type": "application/json"}
+        )
         assert malformed.status_code == 400
         assert malformed.json()["detail"].startswith("the body is not valid JSON")
         assert c.post("/runs", json=[1, 2]).status_code == 422
@@ -180,7 +183,7 @@ def test_cancel_a_running_and_a_queued_run(server):
     with server.client() as c:
         ids = [c.post("/runs", json=long).json()["id"] for _ in range(3)]  # 2 workers: 1 waits
         deadline = time.monotonic() + 30
-        while sum(c.get(f"/runs/{i}").json()["status"] == "running" for i in ids) < 2:
+        while sum(c.get(f"/runs/{i}").json()["progress"] > 0 for i in ids) < 2:
             assert time.monotonic() < deadline
             time.sleep(0.1)
         queued = next(i for i in ids if c.get(f"/runs/{i}").json()["status"] == "queued")
@@ -222,7 +225,8 @@ def test_a_batch_runs_into_its_table(server):
         sneaky = spec + '[ranges]\nlead = ["mcap(path=/etc/passwd)"]\n'
         r = c.post("/batches", content=sneaky, headers=toml)
         assert r.status_code == 422 and r.json()["detail"].startswith(
-            "batch.toml [ranges]: lead reads a file on the server")
+            "batch.toml [ranges]: lead reads a file on the server"
+        )
         assert c.post("/batches", content=spec).status_code == 415
         assert c.post("/batches", content="[base", headers=toml).status_code == 422
         with server.client("bob") as bob:
@@ -231,7 +235,8 @@ def test_a_batch_runs_into_its_table(server):
     table = pq.read_table(io.BytesIO(parquet.content)).to_pylist()
     assert [r["id"] for r in rows] == [r["id"] for r in table] and len(rows) == 4
     assert {(r["controller"], r["seed"]) for r in rows} == {
-        (c, s) for c in ("pidb", "pid") for s in (0, 1)}
+        (c, s) for c in ("pidb", "pid") for s in (0, 1)
+    }
     assert all(r["status"] == "ok" for r in rows)
 
 
