@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import Depends, FastAPI, HTTPException, Request
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -29,6 +29,7 @@ from bas_acc.serve import results
 from bas_acc.serve.checks import Limits, check_batch_text, resolve_client_run
 from bas_acc.serve.db import JobRecord, Store
 from bas_acc.serve.jobs import Runner
+from bas_acc.serve.page import COOKIE, JOBS_PAGE, LOGIN_PAGE
 from bas_acc.serve.task import LOG_NAME
 
 __all__ = ["Settings", "create_app"]
@@ -145,6 +146,8 @@ def create_app(settings: Settings) -> FastAPI:
     def owner(request: Request) -> int:
         scheme, _, secret = request.headers.get("authorization", "").partition(" ")
         who = store().token_owner(secret.strip()) if scheme.lower() == "bearer" else None
+        if who is None and "authorization" not in request.headers and COOKIE in request.cookies:
+            who = store().token_owner(request.cookies[COOKIE])  # the web page's session
         if who is None:
             raise HTTPException(
                 401, "a valid token is needed: Authorization: Bearer TOKEN (bas-acc token create)",
@@ -178,6 +181,48 @@ def create_app(settings: Settings) -> FastAPI:
         import bas_acc
 
         return {"status": "ok", "version": bas_acc.__version__}
+
+    # -- the web page --------------------------------------------------------------------
+
+    def login_page(message: str = "", status: int = 200) -> HTMLResponse:
+        text = f'<p id="message" class="failed">{message}</p>' if message else ""
+        return HTMLResponse(LOGIN_PAGE.replace("__MESSAGE__", text), status_code=status)
+
+    def signed_in(request: Request, secret: str) -> RedirectResponse:
+        response = RedirectResponse("/", status_code=303)
+        response.set_cookie(COOKIE, secret, httponly=True, samesite="strict",
+                            secure=request.url.scheme == "https")  # fmt: skip
+        return response
+
+    @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+    def page(request: Request, token: str | None = None) -> Any:
+        """The jobs of the signed-in token; the sign-in form otherwise."""
+        if token is not None:  # /?token=: for scripts and bookmarks, then the cookie
+            if store().token_owner(token) is None:
+                return login_page("That token is not valid.", 401)
+            return signed_in(request, token)
+        secret = request.cookies.get(COOKIE)
+        if secret is None or store().token_owner(secret) is None:
+            return login_page()
+        return HTMLResponse(JOBS_PAGE)
+
+    @app.post("/login", include_in_schema=False)
+    async def login(request: Request) -> Any:
+        """The sign-in form: a valid token becomes the session cookie."""
+        from urllib.parse import parse_qs
+
+        form = parse_qs((await request.body()).decode(errors="replace"))
+        secret = (form.get("token") or [""])[0].strip()
+        if not secret or store().token_owner(secret) is None:
+            return login_page("That token is not valid.", 401)
+        return signed_in(request, secret)
+
+    @app.get("/logout", include_in_schema=False)
+    def logout() -> RedirectResponse:
+        """Forget the session cookie."""
+        response = RedirectResponse("/", status_code=303)
+        response.delete_cookie(COOKIE)
+        return response
 
     # -- runs ----------------------------------------------------------------------------
 
