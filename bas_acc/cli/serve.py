@@ -53,9 +53,9 @@ def token_create_cmd(
 
     if not name.strip() or len(name) > 200:
         raise ConfigError(f"name must be 1 to 200 characters, got name={name!r}")
-    from bas_acc.serve.db import Store
+    from bas_acc.serve.db import open_store
 
-    store = Store(_database(data, database))
+    store = open_store(_database(data, database))
     try:
         token_id, secret = store.create_token(name)
     finally:
@@ -100,6 +100,9 @@ def serve_cmd(
         raise ConfigError(f"max-body must be at least 1024 bytes, got max_body={max_body}")
     url = _database(data, database)
     data.mkdir(parents=True, exist_ok=True)
+    from bas_acc.serve.db import open_store
+
+    open_store(url).close()  # a database that cannot be opened is one line, before serving
     import uvicorn
 
     from bas_acc.serve.app import Settings, create_app

@@ -35,7 +35,7 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sess
 
 from bas_acc.serve.tokens import new_secret, same_hash, token_hash
 
-__all__ = ["STATUSES", "FINISHED", "JobRecord", "Store", "default_url"]
+__all__ = ["STATUSES", "FINISHED", "JobRecord", "Store", "default_url", "open_store"]
 
 STATUSES = ("queued", "running", "done", "failed", "cancelled")
 FINISHED = ("done", "failed", "cancelled")
@@ -110,10 +110,38 @@ def default_url(data: str | Path) -> str:
     return f"sqlite:///{Path(data).resolve() / DB_NAME}"
 
 
+def _driver_url(url: str) -> str:
+    """``postgresql://`` as ``postgresql+psycopg://`` (the driver bas_acc's extra installs)."""
+    return (
+        "postgresql+psycopg://" + url[len("postgresql://") :]
+        if url.startswith("postgresql://")
+        else url
+    )
+
+
+def open_store(url: str) -> Store:
+    """The store at ``url``, its tables made; one :class:`ConfigError` line if it cannot open."""
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError, SQLAlchemyError
+
+    from bas_acc.errors import ConfigError
+
+    try:
+        shown = make_url(_driver_url(url)).render_as_string(hide_password=True)
+    except ArgumentError:
+        raise ConfigError(f"database must be a SQLAlchemy URL, got {url!r}") from None
+    try:
+        return Store(url)
+    except (SQLAlchemyError, ModuleNotFoundError) as exc:
+        text = " ".join(str(exc).split())[:300]
+        raise ConfigError(f"cannot open the database {shown}: {text}") from None
+
+
 class Store:
     """The tokens and jobs of one database (``url``: any SQLAlchemy URL)."""
 
     def __init__(self, url: str) -> None:
+        url = _driver_url(url)
         self.url = url
         sqlite = url.startswith("sqlite")
         args = {"check_same_thread": False, "timeout": 30} if sqlite else {}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -23,8 +24,8 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def create_token(data: Path, name: str) -> str:
-    out = subprocess.run([*CLI, "token", "create", "--data", str(data), "--name", name],
+def create_token(data: Path, name: str, db: tuple[str, ...] = ()) -> str:
+    out = subprocess.run([*CLI, "token", "create", "--data", str(data), "--name", name, *db],
                          capture_output=True, text=True, check=True, timeout=60)  # fmt: skip
     return out.stdout.strip().splitlines()[-1]
 
@@ -36,6 +37,8 @@ class Server:
     port: int = 0
     proc: subprocess.Popen | None = None
     tokens: dict[str, str] = field(default_factory=dict)
+    backend: str = "sqlite"
+    database: str = ""  # the SQLAlchemy URL of its records
 
     @property
     def url(self) -> str:
@@ -93,15 +96,84 @@ def wait_for(client: httpx.Client, path: str, statuses=("done", "failed", "cance
         time.sleep(0.1)
 
 
+def _pg_bin() -> Path | None:
+    found = shutil.which("initdb")
+    if found:
+        return Path(found).parent
+    versions = sorted(Path("/usr/lib/postgresql").glob("*/bin/initdb"))
+    return versions[-1].parent if versions else None
+
+
+class Postgres:
+    """A PostgreSQL cluster of the tests' own (Debian's postgresql), on a free port."""
+
+    def __init__(self, root: Path) -> None:
+        self.bin = _pg_bin()
+        self.root, self.port = root, free_port()
+        self.count = 0
+        as_root = os.geteuid() == 0
+        self.prefix = ["runuser", "-u", "postgres", "--"] if as_root else []
+        if as_root:
+            shutil.chown(root, "postgres")
+        self._pg("initdb", "-D", str(root / "db"), "-U", "bas", "--auth=trust", "-E", "UTF8")
+        opts = f"-k {root} -p {self.port} -c listen_addresses=127.0.0.1 -c fsync=off"
+        self._pg("pg_ctl", "-D", str(root / "db"), "-o", opts, "-l", str(root / "log"), "-w",
+                 "start")  # fmt: skip
+
+    def _pg(self, tool: str, *args: str) -> None:
+        subprocess.run([*self.prefix, str(self.bin / tool), *args], check=True,
+                       capture_output=True, timeout=120)  # fmt: skip
+
+    def new_database(self) -> str:
+        """A new empty database; its SQLAlchemy URL."""
+        import psycopg
+
+        self.count += 1
+        name = f"serve{self.count}"
+        with psycopg.connect(f"host=127.0.0.1 port={self.port} user=bas dbname=postgres",
+                             autocommit=True) as conn:  # fmt: skip
+            conn.execute(f"CREATE DATABASE {name}")
+        return f"postgresql+psycopg://bas@127.0.0.1:{self.port}/{name}"
+
+    def stop(self) -> None:
+        self._pg("pg_ctl", "-D", str(self.root / "db"), "-m", "immediate", "stop")
+
+
 @pytest.fixture(scope="session")
-def server(tmp_path_factory: pytest.TempPathFactory):
-    """One server for the API tests: two workers, tokens for alice and bob."""
-    data = tmp_path_factory.mktemp("serve-data")
-    srv = Server(data, ("--workers", "2", "--max-body", "4096"))
-    srv.tokens = {"alice": create_token(data, "alice")}  # by the command line
+def postgres():
+    if _pg_bin() is None:
+        pytest.skip("needs Debian's postgresql (apt-get install postgresql)")
+    import tempfile
+
+    root = Path(tempfile.mkdtemp(prefix="bas-acc-pg-"))  # pytest's folders are root's only
+    pg = Postgres(root)
+    yield pg
+    pg.stop()
+    shutil.rmtree(root, ignore_errors=True)
+
+
+BACKENDS = ["sqlite", "postgresql"]
+
+
+def database_args(backend: str, request: pytest.FixtureRequest) -> tuple[str, ...]:
+    """``--database URL`` for PostgreSQL (a new database), nothing for SQLite in --data."""
+    if backend == "sqlite":
+        return ()
+    return ("--database", request.getfixturevalue("postgres").new_database())
+
+
+@pytest.fixture(scope="session", params=BACKENDS)
+def server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    """One server per database for the API tests: two workers, tokens for alice and bob."""
+    data = tmp_path_factory.mktemp(f"serve-{request.param}")
+    db = database_args(request.param, request)
+    srv = Server(data, ("--workers", "2", "--max-body", "4096", *db))
+    srv.backend = request.param
+    srv.tokens = {"alice": create_token(data, "alice", db)}  # by the command line
     from bas_acc.serve.db import Store, default_url
 
-    store = Store(default_url(data))  # the same database, in this process
+    srv.database = db[1] if db else default_url(data)
+    store = Store(srv.database)  # the same database, in this process
     srv.tokens["bob"] = store.create_token("bob")[1]
     store.close()
     srv.start()

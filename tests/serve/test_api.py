@@ -6,14 +6,29 @@ import hashlib
 import io
 import json
 import re
-import sqlite3
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 from conftest import CLI, wait_for
 
 RUN = {"world": "analytic", "duration": 2.0}
+_CLI: dict[tuple[str, ...], subprocess.CompletedProcess] = {}
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """``bas-acc ARGS`` once per session (both databases' servers compare with the same)."""
+    if args not in _CLI:
+        _CLI[args] = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=60)
+    return _CLI[args]
+
+
+def downloaded(content: bytes, tmp_path_factory) -> Path:
+    """The log saved under its hash: the same log is the same file (runs are deterministic)."""
+    path = tmp_path_factory.getbasetemp() / f"{hashlib.sha256(content).hexdigest()[:16]}.mcap"
+    path.write_bytes(content)
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -27,15 +42,21 @@ def done_run(server):
 
 
 def test_token_create_stores_only_the_hash(server):
-    db = server.data / "bas_acc.db"
-    rows = sqlite3.connect(db).execute("select name, hash from tokens").fetchall()
+    from sqlalchemy import create_engine, text
+
+    engine = create_engine(server.database)
+    with engine.connect() as conn:
+        rows = conn.execute(text("select name, hash from tokens")).fetchall()
+    engine.dispose()
     assert sorted(n for n, _ in rows) == ["alice", "bob"]
     for name, digest in rows:
         secret = server.tokens[name]
         assert len(secret) >= 43
         assert digest == hashlib.sha256(secret.encode()).hexdigest()
-    raw = db.read_bytes() + b"".join(p.read_bytes() for p in server.data.glob("bas_acc.db-*"))
-    assert not any(s.encode() in raw for s in server.tokens.values())
+    if server.backend == "sqlite":  # the secret is nowhere in the database's files
+        files = [server.data / "bas_acc.db", *server.data.glob("bas_acc.db-*")]
+        raw = b"".join(p.read_bytes() for p in files)
+        assert not any(s.encode() in raw for s in server.tokens.values())
 
 
 def test_health_needs_no_token_and_the_rest_does(server):
@@ -54,19 +75,18 @@ def test_health_needs_no_token_and_the_rest_does(server):
         assert "/runs/{job_id}/summary" in anon.get("/openapi.json").json()["paths"]
 
 
-def test_summary_over_http_is_inspect_json_of_the_downloaded_log(server, done_run, tmp_path):
+def test_summary_over_http_is_inspect_json_of_the_downloaded_log(
+    server, done_run, tmp_path_factory
+):
     with server.client() as c:
         log = c.get(f"/runs/{done_run['id']}/log")
         assert log.status_code == 200
         summary = c.get(f"/runs/{done_run['id']}/summary").json()
-    path = tmp_path / "log.mcap"
-    path.write_bytes(log.content)
-    out = subprocess.run([*CLI, "inspect", "--json", str(path)], capture_output=True, text=True,
-                         check=True, timeout=60)  # fmt: skip
+    path = downloaded(log.content, tmp_path_factory)
+    out = cli("inspect", "--json", str(path))
+    assert out.returncode == 0, out.stderr
     local = json.loads(out.stdout)
-    assert summary["path"] == "log.mcap" and local["path"] == str(path)
-    for key in ("path",):
-        summary.pop(key), local.pop(key)
+    assert summary.pop("path") == "log.mcap" and local.pop("path") == str(path)
     assert summary == local
     assert summary["duration_s"] == pytest.approx(2.0, abs=0.011)
     assert summary["config"]["world"] == "analytic"
@@ -83,15 +103,14 @@ def test_log_answers_range_requests(server, done_run):
     assert tail.status_code == 206 and tail.content == whole[-8:]
 
 
-def test_check_is_the_verdict_of_bas_acc_check(server, done_run, tmp_path):
+def test_check_is_the_verdict_of_bas_acc_check(server, done_run, tmp_path_factory):
     from junitparser import JUnitXml
 
     with server.client() as c:
         verdict = c.get(f"/runs/{done_run['id']}/check").json()
         xml = c.get(f"/runs/{done_run['id']}/check", params={"junit": 1})
-        path = tmp_path / "log.mcap"
-        path.write_bytes(c.get(f"/runs/{done_run['id']}/log").content)
-    out = subprocess.run([*CLI, "check", str(path)], capture_output=True, text=True, timeout=60)
+        path = downloaded(c.get(f"/runs/{done_run['id']}/log").content, tmp_path_factory)
+    out = cli("check", str(path))
     assert out.returncode == 0, out.stderr
     assert verdict["verdict"] == "pass" and verdict["unjudgeable_reasons"] == []
     assert verdict["line"] == out.stdout.strip().replace(str(path), "log.mcap")
@@ -154,8 +173,7 @@ def test_a_client_names_no_server_path_and_stays_in_the_limits(server, keys, mes
 
 
 def test_bad_input_is_the_cli_message_and_nothing_is_queued(server):
-    out = subprocess.run([*CLI, "run", "--world", "analytic", "--tau", "-1", "--no-record"],
-                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    out = cli("run", "--world", "analytic", "--tau", "-1", "--no-record")
     assert out.returncode == 2
     cli_line = out.stderr.strip().removeprefix("error: ")
     assert "tau_d" in cli_line
@@ -241,8 +259,7 @@ def test_a_batch_runs_into_its_table(server):
 
 
 def test_scenarios_and_controllers(server):
-    out = subprocess.run([*CLI, "scenarios", "--json"], capture_output=True, text=True,
-                         check=True, timeout=60)  # fmt: skip
+    out = cli("scenarios", "--json")
     with server.client() as c:
         assert c.get("/scenarios").json() == json.loads(out.stdout)
         names = [x["name"] for x in c.get("/controllers").json()["controllers"]]

@@ -39,13 +39,15 @@ def test_sign_in_by_form_or_query_then_the_cookie(server):
 @pytest.mark.skipif(shutil.which("chromium") is None,
                     reason="needs Debian's chromium (apt-get install chromium)")  # fmt: skip
 def test_the_page_in_a_real_browser_shows_a_runs_results(server, tmp_path):
+    if server.backend != "sqlite":
+        pytest.skip("the page reads the same routes whatever the database: once is enough")
     with server.client() as c:
         run_id = c.post("/runs", json={"world": "analytic", "duration": 2.0}).json()["id"]
         assert wait_for(c, f"/runs/{run_id}")["status"] == "done"
     url = f"{server.url}/?token={server.tokens['alice']}#run={run_id}"
     out = subprocess.run(
         ["chromium", "--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path}",
-         "--virtual-time-budget=4000", "--dump-dom", url],
+         "--virtual-time-budget=2000", "--dump-dom", url],
         capture_output=True, text=True, timeout=90,
     )  # fmt: skip
     dom = out.stdout
