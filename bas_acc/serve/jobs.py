@@ -51,7 +51,8 @@ class Runner:
     def __init__(self, store: Store, data: Path, *, workers: int, limits: Limits) -> None:
         self.store, self.data, self.workers, self.limits = store, Path(data), workers, limits
         self._stop = threading.Event()
-        self._cancel: set[str] = set()
+        self._cancel: set[str] = set()  # asked for, not yet sent
+        self._stopping: set[str] = set()  # runs whose worker was sent SIGTERM to cancel them
         self._lock = threading.Lock()
         self._threads: list[threading.Thread] = []
 
@@ -114,7 +115,6 @@ class Runner:
             except OSError:  # died between "ready" and its task: the job waits for another
                 w.task = None
                 self.store.requeue(job.id)
-            w.cancelling = False  # type: ignore[attr-defined]
 
     def _ended(self, w: _Worker, row: dict[str, Any] | None, code: int | None) -> bool:
         """Record how ``w``'s run ended (``row``, or its exit ``code``); whether to replace it."""
@@ -122,7 +122,8 @@ class Runner:
         w.task = None
         if task is None:
             return row is None
-        cancelling = getattr(w, "cancelling", False)
+        cancelling = task.id in self._stopping
+        self._stopping.discard(task.id)
         if row is not None and row.get("status") == "ok":
             self.store.finish(task.id, "done")
             return False
@@ -155,7 +156,7 @@ class Runner:
                     cancels, self._cancel = self._cancel, set()
                 for w in pool:
                     if w.task is not None and w.task.id in cancels:
-                        w.cancelling = True  # type: ignore[attr-defined]
+                        self._stopping.add(w.task.id)
                         w.terminate()  # the run ends after its current step
                 waiting = [w.conn for w in pool if w.task is not None or not w.ready]
                 if waiting:

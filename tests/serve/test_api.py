@@ -270,3 +270,30 @@ def test_scenarios_and_controllers(server):
 
 def test_ids_are_hex(server, done_run):
     assert re.fullmatch(r"[0-9a-f]{16}", done_run["id"])
+
+
+def test_a_worker_that_dies_fails_its_run_with_the_reason(server):
+    import os
+    import signal
+    from pathlib import Path
+
+    from conftest import worker_pids_of
+
+    with server.client() as c:
+        run_id = c.post("/runs", json={"world": "analytic", "duration": 3600.0}).json()["id"]
+        deadline = time.monotonic() + 30
+        while c.get(f"/runs/{run_id}").json()["progress"] == 0:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+
+        def holds(pid: int) -> bool:  # the worker writing this run's log
+            fds = Path(f"/proc/{pid}/fd")
+            return any(run_id in os.readlink(fd) for fd in fds.iterdir())
+
+        (pid,) = [p for p in worker_pids_of(server.proc.pid) if holds(p)]
+        os.kill(pid, signal.SIGKILL)
+        job = wait_for(c, f"/runs/{run_id}", timeout=20)
+        assert job["status"] == "failed" and job["reason"] == "worker process died (signal 9)"
+        assert not (server.data / "runs" / run_id / "log.mcap").exists()
+        after = c.post("/runs", json={"world": "analytic", "duration": 1.0}).json()["id"]
+        assert wait_for(c, f"/runs/{after}")["status"] == "done"  # the pool goes on
