@@ -73,6 +73,9 @@ def serve_cmd(
         int | None, typer.Option(help="worker processes for runs (default: one per CPU)")
     ] = None,
     database: Annotated[str | None, typer.Option(help=_DB_HELP)] = None,
+    dask: Annotated[
+        str | None, typer.Option(help="run jobs on this Dask scheduler, e.g. tcp://host:8786")
+    ] = None,
     max_duration: Annotated[
         float, typer.Option(help="refuse a run longer than this [s simulated]")
     ] = 3600.0,
@@ -88,6 +91,8 @@ def serve_cmd(
     from bas_acc.config import MAX_WORKERS
     from bas_acc.errors import ConfigError
 
+    if workers is not None and dask is not None:
+        raise ConfigError("give --workers or --dask, not both")
     if not 0 <= port <= 65535:
         raise ConfigError(f"port must be in [0, 65535], got port={port}")
     if workers is not None and not 1 <= workers <= MAX_WORKERS:
@@ -109,8 +114,9 @@ def serve_cmd(
 
     settings = Settings(
         data=data.resolve(), database=url, workers=workers or default_workers(),
-        max_duration=max_duration, max_steps=max_steps, max_body=max_body,
+        max_duration=max_duration, max_steps=max_steps, max_body=max_body, dask=dask,
     )  # fmt: skip
     app = create_app(settings)
-    typer.echo(f"serving {data} on http://{host}:{port} ({settings.workers} workers)", err=True)
+    where = f"Dask at {dask}" if dask else f"{settings.workers} workers"
+    typer.echo(f"serving {data} on http://{host}:{port} ({where})", err=True)
     uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)

@@ -48,6 +48,7 @@ class Settings:
     max_duration: float = 3600.0
     max_steps: int = 1_000_000
     max_body: int = 1 << 20  # [bytes]
+    dask: str | None = None  # a Dask scheduler address: jobs run on that cluster
 
 
 class _BodyLimit:
@@ -126,7 +127,9 @@ def create_app(settings: Settings) -> FastAPI:
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.database)
-        runner = Runner(store, settings.data, workers=settings.workers, limits=limits).start()
+        runner = Runner(
+            store, settings.data, workers=settings.workers, limits=limits, dask=settings.dask
+        ).start()
         state.update(store=store, runner=runner)
         try:
             yield

@@ -14,7 +14,8 @@ them one after another with :func:`bas_acc.batch.run_batch` on their own folder
 
 On start every job the database says is running (its server was killed) goes
 back to the queue, so a job accepted is never lost: a run starts again from
-the beginning, a batch resumes.
+the beginning, a batch resumes. With ``dask`` (a scheduler address) runs go to that
+cluster instead, their logs shipped back (no progress until done), and batches too.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from bas_acc.batch.pool import _SIGNAL_CODES, STOP_GRACE_S, _Worker
 from bas_acc.errors import BasAccError
 from bas_acc.serve.checks import Limits, check_batch_text, resolve_client_run
 from bas_acc.serve.db import Store
-from bas_acc.serve.task import PROGRESS_NAME, ServedRun, read_progress
+from bas_acc.serve.task import LOG_NAME, PROGRESS_NAME, ServedRun, read_progress
 
 __all__ = ["Runner"]
 
@@ -48,8 +49,11 @@ def _one_line(exc: BaseException) -> str:
 class Runner:
     """Runs the queued jobs of ``store``; their files under ``data``."""
 
-    def __init__(self, store: Store, data: Path, *, workers: int, limits: Limits) -> None:
+    def __init__(
+        self, store: Store, data: Path, *, workers: int, limits: Limits, dask: str | None = None
+    ) -> None:
         self.store, self.data, self.workers, self.limits = store, Path(data), workers, limits
+        self.dask = dask  # a Dask scheduler address: runs and batches go there
         self._stop = threading.Event()
         self._cancel: set[str] = set()  # asked for, not yet sent
         self._stopping: set[str] = set()  # runs whose worker was sent SIGTERM to cancel them
@@ -67,7 +71,8 @@ class Runner:
     def start(self) -> Runner:
         """Requeue what a killed server left running, then start the two threads."""
         self.store.requeue_unfinished()
-        for name, target in (("runs", self._runs), ("batches", self._batches)):
+        runs = self._runs if self.dask is None else self._runs_dask
+        for name, target in (("runs", runs), ("batches", self._batches)):
             t = threading.Thread(target=target, name=f"bas-acc-{name}", daemon=True)
             t.start()
             self._threads.append(t)
@@ -93,28 +98,33 @@ class Runner:
             for tmp in folder.glob(".*.tmp"):
                 tmp.unlink(missing_ok=True)
             (folder / PROGRESS_NAME).unlink(missing_ok=True)
-        return ServedRun(job_id, cfg, str(folder))
+        return ServedRun(job_id, cfg, str(folder), ship_log=self.dask is not None)
 
-    def _hand_out(self, pool: list[_Worker]) -> None:
-        idle = [w for w in pool if w.ready and w.task is None]
-        if not idle:
-            return
+    def _claimed(self, limit: int) -> list[ServedRun]:
+        """Up to ``limit`` queued runs, oldest first, claimed and ready to run."""
+        tasks: list[ServedRun] = []
+        if limit <= 0:
+            return tasks
         for job in self.store.jobs(kind="run", status="queued"):
-            if not idle:
-                return
+            if len(tasks) >= limit:
+                break
             if not self.store.claim(job.id):
                 continue  # cancelled meanwhile, or another server took it
             try:
-                task = self._task(job.id, job.spec)
+                tasks.append(self._task(job.id, job.spec))
             except BasAccError as exc:  # the server's limits changed since it was accepted
                 self.store.finish(job.id, "failed", _one_line(exc))
-                continue
+        return tasks
+
+    def _hand_out(self, pool: list[_Worker]) -> None:
+        idle = [w for w in pool if w.ready and w.task is None]
+        for task in self._claimed(len(idle)):
             w = idle.pop()
             try:
                 w.give(task)
             except OSError:  # died between "ready" and its task: the job waits for another
                 w.task = None
-                self.store.requeue(job.id)
+                self.store.requeue(task.id)
 
     def _ended(self, w: _Worker, row: dict[str, Any] | None, code: int | None) -> bool:
         """Record how ``w``'s run ended (``row``, or its exit ``code``); whether to replace it."""
@@ -200,6 +210,63 @@ class Runner:
         for w in pool:
             w.kill()
 
+    def _runs_dask(self) -> None:
+        """Runs on the Dask cluster at ``self.dask``; their logs come back to the run folders.
+
+        Dask reruns a task whose worker died on another worker; one that kills workers
+        repeatedly fails with the reason. A running task cannot be stopped on a Dask
+        worker: a cancelled run is marked at once and its result dropped when it comes.
+        """
+        from distributed import Client
+
+        from bas_acc.batch.execute import execute_task
+
+        client = Client(self.dask)
+        running: dict[str, Any] = {}  # job id -> future
+        try:
+            while not self._stop.is_set():
+                for task in self._claimed(256 - len(running)):
+                    running[task.id] = client.submit(
+                        execute_task, task, key=f"bas-acc-serve-{task.id}", pure=False
+                    )
+                with self._lock:
+                    cancels, self._cancel = self._cancel, set()
+                for job_id in cancels & set(running):
+                    client.cancel(running.pop(job_id))
+                    self.store.finish(job_id, "cancelled", "cancelled while it ran")
+                for job_id, future in list(running.items()):
+                    if not future.done():
+                        continue
+                    del running[job_id]
+                    self._dask_ended(job_id, future)
+                self._stop.wait(_POLL_S)  # no progress: a Dask worker's files are not here
+        finally:
+            for job_id, future in running.items():
+                future.release()
+                self.store.requeue(job_id)
+            client.close()
+
+    def _dask_ended(self, job_id: str, future: Any) -> None:
+        try:
+            row = future.result()
+        except Exception as exc:  # noqa: BLE001 - KilledWorker, a lost worker, ...
+            self.store.finish(job_id, "failed", f"{type(exc).__name__}: {_one_line(exc)}")
+            return
+        finally:
+            future.release()
+        data = row.pop("mcap_bytes", None)
+        if row.get("status") == "ok" and data is not None:
+            folder = self.run_folder(job_id)
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{LOG_NAME}.server.tmp"
+            tmp.write_bytes(data)
+            tmp.replace(folder / LOG_NAME)
+            self.store.finish(job_id, "done")
+        elif row.get("status") == INTERRUPTED:
+            self.store.requeue(job_id)
+        else:
+            self.store.finish(job_id, "failed", row.get("error") or row.get("status"))
+
     # -- batches -------------------------------------------------------------------------
 
     def _batches(self) -> None:
@@ -220,10 +287,10 @@ class Runner:
 
         try:
             spec = check_batch_text(text, self.limits)
+            where = {"workers": self.workers} if self.dask is None else {"scheduler": self.dask}
             summary = run_batch(
-                spec, self.batch_folder(job_id), workers=self.workers, resume=True,
-                on_progress=progress,
-            )  # fmt: skip
+                spec, self.batch_folder(job_id), resume=True, on_progress=progress, **where
+            )
         except BasAccError as exc:
             self.store.finish(job_id, "failed", _one_line(exc))
             return

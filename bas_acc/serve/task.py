@@ -59,20 +59,29 @@ class ServedRun:
     id: str
     config: RunConfig
     folder: str
+    ship_log: bool = False  # a worker on another machine: the log's bytes come back in the row
 
     def run(self) -> dict[str, Any]:
         """Simulate into ``folder/log.mcap``; the row says how the run ended."""
+        if not self.ship_log:
+            return self._run(Path(self.folder))
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="bas_acc_serve_") as scratch:
+            row = self._run(Path(scratch))
+            log = Path(scratch) / LOG_NAME
+            if log.is_file():
+                row["mcap_bytes"] = log.read_bytes()
+            return row
+
+    def _run(self, folder: Path) -> dict[str, Any]:
         from bas_acc.cosim.run import run
 
-        folder = Path(self.folder)
         folder.mkdir(parents=True, exist_ok=True)
         tmp = folder / f".{LOG_NAME}.{os.getpid()}.tmp"
         try:
-            outcome = run(
-                self.config,
-                out=tmp,
-                progress=_Progress(folder / PROGRESS_NAME, self.config.duration),
-            )
+            progress = _Progress(folder / PROGRESS_NAME, self.config.duration)
+            outcome = run(self.config, out=tmp, progress=progress)
             if outcome.result.reason == INTERRUPTED:
                 return {"id": self.id, "status": INTERRUPTED, "error": None}
             os.replace(tmp, folder / LOG_NAME)
