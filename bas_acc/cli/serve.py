@@ -8,7 +8,7 @@ imported inside the commands, so ``bas-acc --help`` stays light.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -39,6 +39,21 @@ def _database(data: Path, database: str | None) -> str:
         raise ConfigError(f"data must be a folder, got data='{data}' (a file)")
     data.mkdir(parents=True, exist_ok=True)
     return default_url(data)
+
+
+def _lock(data: Path) -> Any:
+    """Hold ``DATA/.serve.lock``: one server per data folder (it requeues what it finds running)."""
+    import fcntl
+
+    from bas_acc.errors import ConfigError
+
+    handle = (data / ".serve.lock").open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise ConfigError(f"data '{data}' is in use by another bas-acc serve") from None
+    return handle
 
 
 @token_app.command("create")
@@ -105,6 +120,7 @@ def serve_cmd(
         raise ConfigError(f"max-body must be at least 1024 bytes, got max_body={max_body}")
     url = _database(data, database)
     data.mkdir(parents=True, exist_ok=True)
+    lock = _lock(data)  # held until this process ends, however it ends
     from bas_acc.serve.db import open_store
 
     open_store(url).close()  # a database that cannot be opened is one line, before serving
@@ -119,4 +135,7 @@ def serve_cmd(
     app = create_app(settings)
     where = f"Dask at {dask}" if dask else f"{settings.workers} workers"
     typer.echo(f"serving {data} on http://{host}:{port} ({where})", err=True)
-    uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
+    try:
+        uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
+    finally:
+        lock.close()

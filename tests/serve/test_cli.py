@@ -33,3 +33,10 @@ def test_bad_options_are_one_line(args, message, tmp_path):
     assert out.returncode == 2
     assert out.stderr.strip() == message
     assert not (tmp_path / "d").exists()  # nothing made
+
+
+def test_one_server_per_data_folder(server):
+    out = subprocess.run([*CLI, "serve", "--data", str(server.data), "--port", "0"],
+                         capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 2
+    assert out.stderr.strip() == f"error: data '{server.data}' is in use by another bas-acc serve"
