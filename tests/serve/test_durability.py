@@ -23,7 +23,7 @@ SPEC = """[batch]
 name = "kill"
 [base]
 world = "analytic"
-duration = 60.0
+duration = 100.0
 [axes]
 seed = [0, 1, 2, 3, 4, 5, 6, 7]
 """
