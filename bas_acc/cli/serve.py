@@ -124,18 +124,36 @@ def serve_cmd(
     from bas_acc.serve.db import open_store
 
     open_store(url).close()  # a database that cannot be opened is one line, before serving
+    import socket
+
     import uvicorn
 
+    from bas_acc.interrupt import Interrupted
     from bas_acc.serve.app import Settings, create_app
 
     settings = Settings(
         data=data.resolve(), database=url, workers=workers or default_workers(),
         max_duration=max_duration, max_steps=max_steps, max_body=max_body, dask=dask,
     )  # fmt: skip
-    app = create_app(settings)
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))  # here, so that a port in use is one line before anything runs
+    except OSError as exc:
+        sock.close()
+        raise ConfigError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    port = sock.getsockname()[1]  # --port 0: the one the system chose
     where = f"Dask at {dask}" if dask else f"{settings.workers} workers"
     typer.echo(f"serving {data} on http://{host}:{port} ({where})", err=True)
+    server = uvicorn.Server(
+        uvicorn.Config(create_app(settings), log_level="warning", access_log=False)
+    )
     try:
-        uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
+        server.run(sockets=[sock])
+    except Interrupted:  # uvicorn raises the SIGINT/SIGTERM it stopped on again: done
+        typer.echo(f"stopped: {data} keeps the jobs; queued and running ones go on at the "
+                   "next start", err=True)  # fmt: skip
     finally:
+        sock.close()
         lock.close()

@@ -40,3 +40,12 @@ def test_one_server_per_data_folder(server):
                          capture_output=True, text=True, timeout=60)  # fmt: skip
     assert out.returncode == 2
     assert out.stderr.strip() == f"error: data '{server.data}' is in use by another bas-acc serve"
+
+
+def test_a_port_in_use_is_one_line(server, tmp_path):
+    args = ["serve", "--data", str(tmp_path / "d"), "--port", str(server.port)]
+    out = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        f"error: cannot listen on 127.0.0.1:{server.port}: Address already in use"
+    )
