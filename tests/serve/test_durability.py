@@ -87,8 +87,17 @@ def test_sigkill_and_restart_finishes_every_job(backend, request, tmp_path, clea
             job = wait_for(c, f"/batches/{batch}", timeout=90)
             assert job["status"] == "done" and job["counts"]["ok"] == 8, job
             table = c.get(f"/batches/{batch}/table").content
+            last = c.post("/runs", json={"world": "analytic", "duration": 3600.0}).json()["id"]
+            while c.get(f"/runs/{last}").json()["progress"] == 0:
+                time.sleep(0.05)
     finally:
-        assert server.stop() == 0
+        assert server.stop() == 0  # SIGTERM: a clean stop
+    from bas_acc.serve.db import Store, default_url
+
+    store = Store(db[1] if db else default_url(data))
+    job = store.job(last)
+    store.close()
+    assert job.status == "queued" and job.started_at is None  # it runs again at the next start
     served = pacsv.read_csv(io.BytesIO(table)).to_pylist()
     local = pacsv.read_csv(clean_table).to_pylist()
     assert len(served) == len(local) == 8
