@@ -250,7 +250,7 @@ def create_app(settings: Settings) -> FastAPI:
                 422, f"a run is a JSON object of run keys, got a {type(keys).__name__}"
             )
         _, warned = await computed(lambda: resolve_client_run(keys, limits))
-        job_id = store().add_job("run", who, json.dumps(keys))
+        job_id = await run_in_threadpool(store().add_job, "run", who, json.dumps(keys))
         return {"id": job_id, "status": "queued", "warnings": warned}
 
     @app.get("/runs")
@@ -277,13 +277,13 @@ def create_app(settings: Settings) -> FastAPI:
     @app.get("/runs/{job_id}/summary")
     async def run_summary(job_id: str, who: int = Depends(owner)) -> dict[str, Any]:
         """The object of ``bas-acc inspect --json`` of the run's log."""
-        folder = done_run(job_id, who)
+        folder = await run_in_threadpool(done_run, job_id, who)
         return await computed(lambda: results.summary(folder))
 
     @app.get("/runs/{job_id}/check", response_model=None)
     async def run_check(job_id: str, junit: bool = False, who: int = Depends(owner)) -> Any:
         """The verdict of ``bas-acc check`` of the run's log; ``?junit=1``: its JUnit XML."""
-        folder = done_run(job_id, who)
+        folder = await run_in_threadpool(done_run, job_id, who)
         if junit:
             path = await computed(lambda: results.check_junit(folder))
             return FileResponse(path, media_type="application/xml")
@@ -300,7 +300,7 @@ def create_app(settings: Settings) -> FastAPI:
     @app.get("/runs/{job_id}/plot", response_class=FileResponse)
     async def run_plot(job_id: str, who: int = Depends(owner)) -> FileResponse:
         """The picture of ``bas-acc plot`` of the run's log (PNG)."""
-        folder = done_run(job_id, who)
+        folder = await run_in_threadpool(done_run, job_id, who)
 
         def draw() -> Path:
             with _PLOT_LOCK:
@@ -328,7 +328,7 @@ def create_app(settings: Settings) -> FastAPI:
         except UnicodeDecodeError:
             raise HTTPException(400, "the body is not UTF-8 text") from None
         spec = await computed(lambda: check_batch_text(text, limits))
-        job_id = store().add_job("batch", who, text)
+        job_id = await run_in_threadpool(store().add_job, "batch", who, text)
         return {"id": job_id, "status": "queued", "runs": len(spec.runs),
                 "warnings": list(spec.warnings)}  # fmt: skip
 
