@@ -342,6 +342,16 @@ def create_app(settings: Settings) -> FastAPI:
         """A batch's status, progress and counts."""
         return _job_json(job_of("batch", job_id, who))
 
+    @app.delete("/batches/{job_id}", status_code=202)
+    def cancel_batch(job_id: str, who: int = Depends(owner)) -> dict[str, Any]:
+        """Cancel a queued batch (a running one cannot be stopped yet: 409)."""
+        job = job_of("batch", job_id, who)
+        was = store().cancel(job.id)
+        if was != "queued":
+            more = " (a running batch cannot be stopped yet)" if was == "running" else ""
+            raise HTTPException(409, f"batch {job_id} is already {was}{more}")
+        return _job_json(job_of("batch", job_id, who))
+
     @app.get("/batches/{job_id}/table", response_class=FileResponse)
     def batch_table(job_id: str, format: str = "csv", who: int = Depends(owner)) -> FileResponse:
         """The batch's results table (``format=csv`` or ``parquet``), once it is done."""

@@ -231,6 +231,11 @@ def test_a_batch_runs_into_its_table(server):
     with server.client() as c:
         r = c.post("/batches", content=spec, headers=toml)
         assert r.status_code == 202 and r.json()["runs"] == 4, r.text
+        wait_for(c, f"/batches/{r.json()['id']}", ("running", "done"), timeout=30)
+        second = c.post("/batches", content=spec, headers=toml).json()["id"]  # waits its turn
+        r2 = c.delete(f"/batches/{second}")
+        assert r2.status_code == 202 and r2.json()["status"] == "cancelled", r2.text
+        assert c.delete(f"/batches/{r.json()['id']}").status_code == 409  # running or done
         job = wait_for(c, f"/batches/{r.json()['id']}", timeout=60)
         assert job["status"] == "done", job
         assert job["counts"] == {"runs": 4, "ok": 4, "failed": 0, "timeout": 0, "missing": 0}
