@@ -58,7 +58,7 @@ def test_sigkill_and_restart_finishes_every_job(backend, request, tmp_path, clea
             while (c.get(f"/batches/{batch}").json()["counts"] or {}).get("done", 0) < 1:
                 assert time.monotonic() < deadline  # its workers started, a row is stored
                 time.sleep(0.05)
-            first = c.post("/runs", json={"world": "analytic", "duration": 300.0}).json()["id"]
+            first = c.post("/runs", json={"world": "analytic", "duration": 600.0}).json()["id"]
             second = c.post("/runs", json={"world": "analytic", "duration": 1.0}).json()["id"]
             while c.get(f"/runs/{first}").json()["progress"] == 0:
                 assert time.monotonic() < deadline
@@ -83,7 +83,7 @@ def test_sigkill_and_restart_finishes_every_job(backend, request, tmp_path, clea
             done = [wait_for(c, f"/runs/{i}", timeout=90) for i in (first, second)]
             assert [j["status"] for j in done] == ["done", "done"], done
             assert [j["attempts"] for j in done] == [2, 1]  # the first ran again, once
-            assert c.get(f"/runs/{first}/summary").json()["duration_s"] > 299.9
+            assert c.get(f"/runs/{first}/summary").json()["duration_s"] > 599.9
             job = wait_for(c, f"/batches/{batch}", timeout=90)
             assert job["status"] == "done" and job["counts"]["ok"] == 8, job
             table = c.get(f"/batches/{batch}/table").content
