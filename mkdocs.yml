@@ -74,6 +74,7 @@ nav:
       - Open a log or a live run in Foxglove: how-to/foxglove.md
       - Replay recorded data: how-to/replay.md
       - Run an OpenSCENARIO file: how-to/openscenario.md
+      - Run bas_acc as a service for a team and its CI: how-to/serve.md
       - Inspect, plot and export a log: how-to/analyse.md
       - Add a log topic: how-to/add-topic.md
   - Reference:
