@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bas_acc.analysis.headway import DEFAULT_TAU_D, check_headway, violation_runs
-from bas_acc.analysis.judgeable import config_number, run_tau
+from bas_acc.analysis.judgeable import config_number, decimation_note, run_tau
 from bas_acc.analysis.platoon_log import string_summary
 from bas_acc.analysis.standards import DEFAULT_TTC_STAR, Iso15622Limits, standards_summary
 from bas_acc.analysis.traffic import traffic_summary
@@ -25,7 +25,14 @@ from bas_acc.analysis.vehicles import log_vehicles, vehicle_log
 from bas_acc.errors import BasAccError
 from bas_acc.log.topics import TRAFFIC_TOPIC
 
-__all__ = ["summarize", "verdict", "violation_intervals", "traffic_of"]
+__all__ = [
+    "summarize",
+    "inspect_log",
+    "read_judged_log",
+    "verdict",
+    "violation_intervals",
+    "traffic_of",
+]
 
 G = 9.81  # [m/s²]
 
@@ -92,6 +99,40 @@ def summarize(
         out = _summarize_one(log, tau_d, ttc_star=ttc_star, iso15622=iso15622)
     out.update(verdict(log, tau_d))
     return out
+
+
+def read_judged_log(path: Any) -> Any:
+    """:func:`bas_acc.log.read_log`, a decimated log's note among its warnings.
+
+    What is computed from a decimated log (``--log-rate``) is at its rate, so every
+    command that reads one for a summary, a verdict or a picture says so.
+    """
+    from bas_acc.log import read_log
+
+    log = read_log(path)
+    note = decimation_note(log)
+    if note is not None:
+        log.warnings.append(note)
+    return log
+
+
+def inspect_log(
+    path: Any,
+    *,
+    tau_d: float | None = None,
+    ttc_star: float = DEFAULT_TTC_STAR,
+    iso15622: Iso15622Limits | None = None,
+) -> tuple[dict[str, Any], Any]:
+    """The object ``bas-acc inspect --json`` prints for the log at ``path``, and the log.
+
+    :func:`summarize` of it (with the verdict of ``check``), its ``path`` and
+    ``warnings``. The service's ``/runs/ID/summary`` is the same object.
+    """
+    log = read_judged_log(path)
+    summary = summarize(log, tau_d=tau_d, ttc_star=ttc_star, iso15622=iso15622)
+    summary["path"] = str(path)
+    summary["warnings"] = list(log.warnings)
+    return summary, log
 
 
 def verdict(log: Any, tau_d: float | None = None) -> dict[str, Any]:

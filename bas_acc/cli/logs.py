@@ -30,21 +30,11 @@ def _warn(log: Any) -> None:
 
 
 def _read(path: Path) -> Any:
-    from bas_acc.log import read_log
+    from bas_acc.analysis.summary import read_judged_log
 
-    log = read_log(path)
-    _note_decimation(log)
+    log = read_judged_log(path)
     _warn(log)
     return log
-
-
-def _note_decimation(log: Any) -> None:
-    """A decimated log (``--log-rate``) says so: what is computed from it is at its rate."""
-    from bas_acc.analysis.judgeable import decimation_note
-
-    note = decimation_note(log)
-    if note is not None:
-        log.warnings.append(note)
 
 
 def _standards_table(summary: dict[str, Any]) -> Any:
@@ -99,17 +89,15 @@ def inspect_cmd(
     ] = None,
 ) -> None:
     """Summarize one log: headway, violations, collisions, TTC, ISO 15622, configuration."""
-    from bas_acc.analysis import summarize
     from bas_acc.analysis.headway import check_options
     from bas_acc.analysis.standards import check_ttc_star, parse_iso_limits
+    from bas_acc.analysis.summary import inspect_log
 
     check_options(tau)
     check_ttc_star(ttc_star)
     limits = parse_iso_limits(iso_limit)
-    log = _read(path)
-    summary = summarize(log, tau_d=tau, ttc_star=ttc_star, iso15622=limits)  # with the verdict
-    summary["path"] = str(path)
-    summary["warnings"] = list(log.warnings)
+    summary, log = inspect_log(path, tau_d=tau, ttc_star=ttc_star, iso15622=limits)
+    _warn(log)
     if as_json:
         print_json(summary)
         return

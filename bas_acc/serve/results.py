@@ -46,14 +46,10 @@ def summary(folder: Path) -> dict[str, Any]:
     """The object ``bas-acc inspect --json`` prints for the run's log."""
 
     def make() -> dict[str, Any]:
-        from bas_acc.analysis import summarize
-        from bas_acc.cli.logs import _read, _verdict
+        from bas_acc.analysis.summary import inspect_log
 
-        log = _read(folder / LOG_NAME)
-        out = summarize(log)
-        out.update(_verdict(log, None))
-        out["path"] = LOG_NAME
-        out["warnings"] = list(log.warnings)
+        out, _ = inspect_log(folder / LOG_NAME)
+        out["path"] = LOG_NAME  # the client's name of it (no server path)
         return out
 
     return _cached_json(folder / "summary.json", make)
@@ -110,8 +106,8 @@ def plot(folder: Path) -> Path:
 
         matplotlib.use("Agg")
         from bas_acc.analysis import plot_logs
-        from bas_acc.cli.logs import _read
+        from bas_acc.analysis.summary import read_judged_log
 
-        log = _read(folder / LOG_NAME)
+        log = read_judged_log(folder / LOG_NAME)
         _write_atomic(path, lambda tmp: plot_logs([log], tmp))
     return path

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import CLI, wait_for
+from serve_helpers import CLI, wait_for
 
 RUN = {"world": "analytic", "duration": 2.0}
 _CLI: dict[tuple[str, ...], subprocess.CompletedProcess] = {}
@@ -282,7 +282,7 @@ def test_a_worker_that_dies_fails_its_run_with_the_reason(server):
     import signal
     from pathlib import Path
 
-    from conftest import worker_pids_of
+    from serve_helpers import worker_pids_of
 
     with server.client() as c:
         run_id = c.post("/runs", json={"world": "analytic", "duration": 3600.0}).json()["id"]

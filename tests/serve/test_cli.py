@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import CLI
+from serve_helpers import CLI
 
 WEB = ("fastapi", "uvicorn", "sqlalchemy", "starlette")
 

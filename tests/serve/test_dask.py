@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import Server, create_token, wait_for
+from serve_helpers import Server, create_token, wait_for
 
 
 @pytest.fixture(scope="module")

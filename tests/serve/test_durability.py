@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import (
+from serve_helpers import (
     BACKENDS,
     CLI,
     Server,

@@ -11,7 +11,7 @@ import subprocess
 
 import httpx
 import pytest
-from conftest import wait_for
+from serve_helpers import wait_for
 
 
 def test_sign_in_by_form_or_query_then_the_cookie(server):
