@@ -372,23 +372,9 @@ def controllers(
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
     """List the registered controllers (entry-point group bas_acc.controllers) and their options."""
-    from bas_acc.controllers import CONTROLLERS
+    from bas_acc.controllers import describe_controllers
 
-    items = []
-    for name in CONTROLLERS.names():
-        cls = CONTROLLERS.load(name)
-        doc = (cls.__doc__ or "").strip().splitlines()
-        items.append({
-            "name": name,
-            "class": f"{cls.__module__}:{cls.__qualname__}",
-            "description": doc[0] if doc else "",
-            "simulator_model": getattr(cls, "simulator_model", "") or None,
-            "options": [
-                {"name": o.name, "type": o.kind.__name__, "default": o.default, "unit": o.unit,
-                 "choices": list(o.choices), "help": o.help}
-                for o in CONTROLLERS.options(name)
-            ],
-        })  # fmt: skip
+    items = describe_controllers()
     if as_json:
         print_json({"controllers": items})
         return

@@ -64,6 +64,7 @@ __all__ = [
     "CONTROLLERS",
     "make_controller",
     "declared_options",
+    "describe_controllers",
 ]
 
 #: Every controller, from the entry-point group ``bas_acc.controllers`` (built-ins included).
@@ -113,3 +114,27 @@ def declared_options() -> dict[str, tuple[Option, tuple[str, ...]]]:
             first, owners = out.get(option.name, (option, ()))
             out[option.name] = (first, (*owners, name))
     return out
+
+
+def describe_controllers() -> list[dict[str, object]]:
+    """Every registered controller as plain data: name, class, description, options.
+
+    What ``bas-acc controllers --json`` prints and the service's ``GET /controllers``
+    answers (each option's name, type, default, unit, choices and help).
+    """
+    items: list[dict[str, object]] = []
+    for name in CONTROLLERS.names():
+        cls = CONTROLLERS.load(name)
+        doc = (cls.__doc__ or "").strip().splitlines()
+        items.append({
+            "name": name,
+            "class": f"{cls.__module__}:{cls.__qualname__}",
+            "description": doc[0] if doc else "",
+            "simulator_model": getattr(cls, "simulator_model", "") or None,
+            "options": [
+                {"name": o.name, "type": o.kind.__name__, "default": o.default, "unit": o.unit,
+                 "choices": list(o.choices), "help": o.help}
+                for o in CONTROLLERS.options(name)
+            ],
+        })  # fmt: skip
+    return items

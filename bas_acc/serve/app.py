@@ -378,22 +378,9 @@ def create_app(settings: Settings) -> FastAPI:
     @app.get("/controllers")
     def controllers(_who: int = Depends(owner)) -> dict[str, Any]:
         """The registered controllers and their options."""
-        from bas_acc.controllers import CONTROLLERS
+        from bas_acc.controllers import describe_controllers
 
-        items = []
-        for name in CONTROLLERS.names():
-            cls = CONTROLLERS.load(name)
-            doc = (cls.__doc__ or "").strip().splitlines()
-            items.append({
-                "name": name,
-                "description": doc[0] if doc else "",
-                "options": [
-                    {"name": o.name, "type": o.kind.__name__, "default": o.default,
-                     "unit": o.unit, "choices": list(o.choices), "help": o.help}
-                    for o in CONTROLLERS.options(name)
-                ],
-            })  # fmt: skip
-        return {"controllers": items}
+        return {"controllers": describe_controllers()}  # as `bas-acc controllers --json`
 
     app.add_middleware(_BodyLimit, limit=settings.max_body)  # type: ignore[arg-type]
     return app

@@ -265,11 +265,14 @@ def test_a_batch_runs_into_its_table(server):
 
 def test_scenarios_and_controllers(server):
     out = cli("scenarios", "--json")
+    listed = cli("controllers", "--json")
     with server.client() as c:
         assert c.get("/scenarios").json() == json.loads(out.stdout)
-        names = [x["name"] for x in c.get("/controllers").json()["controllers"]]
+        served = c.get("/controllers").json()
+    assert served == json.loads(listed.stdout)  # the same object as the command line's
     from bas_acc.controllers import CONTROLLERS
 
+    names = [x["name"] for x in served["controllers"]]
     assert names == list(CONTROLLERS.names()) and "pidb" in names
 
 
