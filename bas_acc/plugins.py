@@ -318,6 +318,22 @@ class Registry:
                 f"{self.what} must be one of {', '.join(self.names())} or package.module:Class, "
                 f"got {self.what}={name!r}"
             )
+        self._loaded[name] = self.check(cls, name)
+        return cls
+
+    def name_of(self, cls: type) -> str:
+        """The name ``cls`` is registered by, else its ``package.module:Class``."""
+        reference = f"{cls.__module__}:{cls.__qualname__}"
+        for name, ep in self._read().items():
+            if ep.value.replace(" ", "") == reference:
+                return name
+        return reference
+
+    def check(self, cls: object, name: str) -> type:
+        """``cls`` if it is a class with every name of the contract, else a one-line ConfigError.
+
+        ``name`` is the name it was chosen by; messages about ``cls`` use it from here on.
+        """
         if not isinstance(cls, type):
             raise ConfigError(f"{self.what} {name!r} must name a class, got {cls!r}")
         missing = [attr for attr in self.contract if not hasattr(cls, attr)]
@@ -327,16 +343,19 @@ class Registry:
                 f"{self.what}: it lacks {', '.join(missing)}"
                 + (f" ({self.hint})" if self.hint else "")
             )
-        self._loaded[name] = cls
         _NAMES.setdefault(cls, (self.what, name))
         return cls
 
-    def options(self, name: str) -> tuple[Option, ...]:
-        """The options the class ``name`` declares (``options`` class attribute)."""
-        declared = tuple(getattr(self.load(name), "options", ()))
+    def declared(self, cls: type, name: str) -> tuple[Option, ...]:
+        """The options class ``cls`` (chosen as ``name``) declares, each checked to be an Option."""
+        declared = tuple(getattr(cls, "options", ()))
         for o in declared:
             if not isinstance(o, Option):
                 raise ConfigError(
                     f"{self.what} {name!r} declares an option that is not an Option: {o!r}"
                 )
         return declared
+
+    def options(self, name: str) -> tuple[Option, ...]:
+        """The options the class ``name`` declares (``options`` class attribute)."""
+        return self.declared(self.load(name), name)
