@@ -26,6 +26,7 @@ from bas_acc.controllers import (
     make_controller,
 )
 from bas_acc.errors import ConfigError
+from bas_acc.testing import check_controller
 from bas_acc.vehicle import resistance
 
 BUILT_INS = {"pidb": PIDB, "pidb-iso": PIDBISO, "pid": PID, "cbf-qp": CBFQP, "idm": IDM,
@@ -38,12 +39,12 @@ def test_make_controller_builds_each(name, cls):
     assert isinstance(c, cls)
     assert isinstance(c, Controller)
     assert c.name == name
-    obs = Observation(t=0.0, v_f=18.0, a_f=0.0, F=resistance(18.0), D=150.0, v_l=10.0, a_l=0.0)
-    c.reset(obs)
-    cmd = c.step(obs, 0.01)
-    assert all(math.isfinite(x) for x in (cmd.u, cmd.F, cmd.a_cmd))
-    state = c.internal_state()
-    assert "z" in state and "beta" in state
+
+
+@pytest.mark.parametrize("name", CONTROLLERS.names())
+@pytest.mark.filterwarnings("error")  # a built-in has a name, and z and beta in its state
+def test_every_controller_passes_the_checker_plugin_authors_run(name):
+    check_controller(CONTROLLERS.load(name))
 
 
 def test_the_registry_is_the_entry_points_of_pyproject():

@@ -1,5 +1,10 @@
 """The world contract, run on every registered world: one suite, real SUMO and highway-env.
 
+What a world must do that any world can be checked for is
+:func:`bas_acc.testing.check_world`, the checker plugin authors run: every world here
+passes it. What stays here needs to know the world: numbers from outside it, a
+collision, a whole run and its log.
+
 Each world is built the way a run builds it (``from_config`` of a resolved
 configuration) and driven by the test, not by a controller: the follower is put
 where the loop would put it (speed commanded, position advanced by the trapezoid
@@ -12,7 +17,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import re
 from pathlib import Path
 
@@ -23,13 +27,10 @@ from bas_acc.cosim.run import run
 from bas_acc.cosim.sumo import SumoWorld
 from bas_acc.cosim.world import (
     WORLDS,
-    LeadSnapshot,
-    World,
-    WorldEvent,
-    WorldSnapshot,
     world_class,
 )
 from bas_acc.errors import WorldError
+from bas_acc.testing import check_world
 from bas_acc.vehicle import FollowerState, resistance
 
 libsumo = pytest.importorskip("libsumo")  # installed by the test extra; never skipped in CI
@@ -41,10 +42,10 @@ RUNS = {
     "sumo": {"scenario": "paper"},
     "highway": {"highway": {"vehicles_count": 10, "lanes_count": 2}, "seed": 4},
     # a file whose ego's controller is active from t = 0 (the ALKS files hand it over at 3 s)
-    "openscenario": {"scenario_file": str(Path(__file__).parents[1] / "openscenario" / "data"
-                                          / "shapes.xosc")},  # fmt: skip
+    "openscenario": {
+        "scenario_file": str(Path(__file__).parents[1] / "openscenario" / "data" / "shapes.xosc")
+    },  # fmt: skip
 }
-KINDS = {"lead_changed", "collision", "warning", "error", "end", "storyboard"}  # WorldEvent.kind
 DT = 0.01
 
 
@@ -84,27 +85,6 @@ def drive(world, speed, steps):
         yield x, v, s, events
 
 
-def assert_plain_types(s):
-    assert type(s) is WorldSnapshot
-    assert all(type(x) is float for x in (s.t, s.ego_x, s.ego_v, s.ego_a)), s
-    assert all(math.isfinite(x) for x in (s.t, s.ego_x, s.ego_v, s.ego_a)), s
-    assert s.ended is None or type(s.ended) is str
-    if s.lead is None:
-        assert s.D is None
-    else:
-        assert type(s.lead) is LeadSnapshot and type(s.lead.id) is str and s.lead.id
-        assert all(type(x) is float for x in (s.lead.x, s.lead.v, s.lead.a, s.D)), s
-
-
-def assert_events(events, t_now):
-    assert type(events) is list
-    for e in events:
-        assert type(e) is WorldEvent and e.kind in KINDS, e
-        assert type(e.t) is float and e.t <= t_now + 1e-9
-        assert e.detail is None or type(e.detail) is dict
-        json.dumps(e.detail, allow_nan=False)  # the recorder writes it as JSON
-
-
 # ------------------------------------------------------------------ independent gaps
 def _sumo_gap(s):
     """D from SUMO's positions: lead rear bumper − ego front bumper, on ego's lane.
@@ -134,35 +114,13 @@ def test_every_built_in_world_is_registered():
 
 
 @pytest.mark.parametrize("name", WORLDS.names())
-def test_reset_and_observe_report_plain_records(name):
-    with make(name) as world:
-        assert isinstance(world, World)
+@pytest.mark.filterwarnings("error")  # a built-in world reports plain floats, a lead at the start
+def test_every_world_passes_the_checker_plugin_authors_run(name):
+    check_world(world_class(name), **RUNS.get(name, {}))
+    with make(name) as world:  # these worlds all start with the lead ahead, at the run's dt
         assert world.dt == DT
         first = world.reset(seed=0)
-        assert_plain_types(first)
-        assert first == world.observe()  # observe does not advance
         assert first.ended is None and first.lead is not None and first.D > 0
-
-
-@pytest.mark.parametrize("name", WORLDS.names())
-def test_a_step_is_dt_and_the_follower_ends_it_where_it_was_put(name):
-    with make(name) as world:
-        s0 = world.reset(seed=0)
-        v0 = s0.ego_v
-
-        def speed(s):  # 0.5 s at +2 m/s², then 0.5 s at -3 m/s²
-            k = round((s.t - s0.t) / world.dt)
-            return max(0.0, v0 + (2.0 * k if k < 50 else 100.0 - 3.0 * (k - 50)) * world.dt)
-
-        prev = s0
-        for x, v, s, events in drive(world, speed, 100):
-            assert s.t - prev.t == pytest.approx(world.dt, abs=1e-9)
-            assert s.ego_v == pytest.approx(v, abs=1e-12)
-            assert s.ego_x == pytest.approx(x, abs=1e-6)
-            assert_plain_types(s)
-            assert_events(events, s.t)
-            prev = s
-        assert prev.t - s0.t == pytest.approx(100 * world.dt, abs=1e-6)
 
 
 @pytest.mark.parametrize("name", WORLDS.names())
@@ -180,21 +138,6 @@ def test_the_gap_is_lead_rear_bumper_minus_follower_front_bumper(name):
                 assert s.D == pytest.approx(independent(s), abs=1e-6)
             checked += 1
         assert checked > 100
-
-
-@pytest.mark.parametrize("name", WORLDS.names())
-def test_the_same_seed_gives_the_same_first_snapshots(name):
-    def first(world, seed):
-        world.reset(seed=seed)
-        steps = drive(world, lambda s: s.ego_v + 0.5, 60)
-        return [step[2:] for step in steps]
-
-    with make(name, seed=7) as world:
-        a = first(world, 3)
-        assert first(world, 3) == a  # reset starts afresh
-        assert first(world, None) == first(world, 7)  # no seed: the run's
-    with make(name, seed=7) as other:
-        assert first(other, 3) == a  # another world of the same run
 
 
 @pytest.mark.parametrize("name", WORLDS.names())
@@ -239,24 +182,8 @@ def test_a_run_ends_with_its_reason_and_logs_the_worlds_files(name, tmp_path):
 
 
 @pytest.mark.parametrize("name", WORLDS.names())
-def test_close_twice_is_safe_and_with_closes(name):
-    world = make(name)
-    world.reset(seed=0)
-    world.close()
-    world.close()
-    for _ in range(2):  # a closed world released its simulator: another starts
-        with make(name) as again:
-            assert again.reset(seed=0).lead is not None
-    again.close()
-
-
-@pytest.mark.parametrize("name", WORLDS.names())
-def test_the_world_class_states_what_it_takes(name):
-    cls = world_class(name)
-    assert isinstance(cls.simulator_models, frozenset)
-    assert type(cls.scripted_lead) is bool
-    names = [o.name for o in cls.options]
-    assert len(names) == len(set(names))
+def test_the_logged_configuration_holds_the_worlds_own_options(name):
+    names = [o.name for o in world_class(name).options]
     cfg = config(name)
     # the logged configuration holds this world's options and nothing of another world's
     assert set(cfg.world_options) <= set(names)
