@@ -1,4 +1,4 @@
-"""The example plugin, installed into a folder of its own, runs from `bas-acc run` and a batch."""
+"""The example plugin, installed into a folder of its own: its own tests, `bas-acc run`, a batch."""
 
 import csv
 import json
@@ -78,3 +78,15 @@ def test_the_plugin_runs_in_a_batch_next_to_pidb(plugin_site, tmp_path):
         rows = list(csv.DictReader(f))
     assert sorted(r["controller"] for r in rows) == ["linear-cth", "pidb"]
     assert all(r["status"] == "ok" for r in rows)
+
+
+def test_the_plugins_own_tests_pass_the_checker(plugin_site, tmp_path):
+    # the example's CI as its author runs it: pytest in the plugin's folder, bas_acc installed
+    env = {**os.environ, "PYTHONPATH": str(plugin_site)}
+    p = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--rootdir", str(PLUGIN),
+         str(PLUGIN / "tests")],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "3 passed" in p.stdout.splitlines()[-1]
