@@ -172,7 +172,9 @@ def test_the_api_pages_document_the_main_classes(site):
     assert {"bas_acc.config.RunConfig", "bas_acc.config.resolve_run_config"} <= set(config)
     world = page(site, "reference/api/bas_acc.cosim.world")
     assert "BaseWorld" in world and "from_config" in world
-    assert "assert_no_headway_violation" in page(site, "reference/api/bas_acc.testing")
+    testing = sections(page(site, "reference/api/bas_acc.testing"))
+    checks = ("assert_no_headway_violation", "check_controller", "check_world")
+    assert {f"bas_acc.testing.{name}" for name in checks} <= set(testing)
 
 
 def test_the_home_page_has_the_readme_quick_start_verbatim():

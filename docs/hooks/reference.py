@@ -42,7 +42,7 @@ API_MODULES = (
     ("bas_acc.log", "the MCAP recorder and reader"),
     ("bas_acc.log.topics", "the topics table"),
     ("bas_acc.analysis", "metrics on a log"),
-    ("bas_acc.testing", "assertions and the acc_run pytest fixture"),
+    ("bas_acc.testing", "assertions, plugin checkers and the acc_run pytest fixture"),
     ("bas_acc.batch", "batch specs, pools and results"),
     ("bas_acc.disturbances", "seeded disturbance injectors"),
     ("bas_acc.interrupt", "SIGINT/SIGTERM handling"),
