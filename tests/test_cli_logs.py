@@ -42,12 +42,12 @@ def test_commands_register_on_any_typer_app():
         assert words in res.stdout
 
 
-def test_missing_argument_is_a_usage_error_exit_2():
-    app = typer.Typer()
-    for name, fn in LOG_COMMANDS.items():
-        app.command(name)(fn)
-    assert CliRunner().invoke(app, ["check"]).exit_code == 2
-    assert CliRunner().invoke(app, ["plot", "x.mcap"]).exit_code == 2  # no -o
+def test_missing_argument_is_a_usage_error_exit_2(cli):
+    for args in (["check"], ["plot", "x.mcap"]):  # no log; no -o
+        res = cli(*args)
+        assert res.exit_code == 2 and res.stdout == "", res.output
+        assert res.stderr.startswith("error: Missing ") and res.stderr.count("\n") == 1
+        assert res.stderr.endswith(f"(see 'bas-acc {args[0]} --help')\n"), res.stderr
 
 
 def test_import_is_light():

@@ -8,14 +8,12 @@ before anything runs.
 import json
 import math
 import re
-import sys
 import warnings
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bas_acc import cli
 from bas_acc.config import (
     MAX_SEED,
     load_run_toml,
@@ -224,12 +222,9 @@ def test_world_options_are_the_worlds_and_start_afresh_with_another_world():
         make_run_config(world_options=3)
 
 
-def _cli_run(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["bas-acc", "run", *args])
-    with pytest.raises(SystemExit) as info:
-        cli.main()
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
+def _cli_run(cli, *args):
+    res = cli("run", *args)
+    return res.exit_code, res.stdout, res.stderr
 
 
 @pytest.mark.parametrize(
@@ -252,26 +247,24 @@ def _cli_run(monkeypatch, capsys, *args):
         ("dt = inf", "dt must be a finite number"),
     ],
 )  # fmt: skip
-def test_wrong_types_in_a_run_toml_are_one_line_and_exit_2(
-    tmp_path, monkeypatch, capsys, toml, words
-):
+def test_wrong_types_in_a_run_toml_are_one_line_and_exit_2(tmp_path, cli, toml, words):
     p = tmp_path / "run.toml"
     p.write_text(
         'world = "analytic"\n' + toml + "\n"
         if "world" not in toml and "highway" not in toml
         else toml + "\n"
     )
-    code, out, err = _cli_run(monkeypatch, capsys, "--config", str(p))
+    code, out, err = _cli_run(cli, "--config", p)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("error: ") and words in err, err
     assert "Traceback" not in err
 
 
-def test_record_false_in_a_toml_runs_without_a_log(tmp_path, monkeypatch, capsys):
+def test_record_false_in_a_toml_runs_without_a_log(tmp_path, monkeypatch, cli):
     p = tmp_path / "run.toml"
     p.write_text('world = "analytic"\nduration = 2.0\nrecord = false\n')
     monkeypatch.chdir(tmp_path)
-    code, out, err = _cli_run(monkeypatch, capsys, "--config", str(p), "--json")
+    code, out, err = _cli_run(cli, "--config", p, "--json")
     assert code == 0, err
     summary = json.loads(out)
     assert summary["path"] is None and summary["end_reason"] == "duration"
@@ -279,9 +272,9 @@ def test_record_false_in_a_toml_runs_without_a_log(tmp_path, monkeypatch, capsys
     assert not list(tmp_path.rglob("*.mcap"))
 
 
-def test_cli_usage_errors_are_one_line(monkeypatch, capsys):
+def test_cli_usage_errors_are_one_line(cli):
     for args in (("--duration", "abc"), ("--bogus",), ("--seed", "x")):
-        code, out, err = _cli_run(monkeypatch, capsys, *args)
+        code, out, err = _cli_run(cli, *args)
         assert code == 2 and out == "" and err.count("\n") == 1 and err.startswith("error: "), err
 
 
@@ -357,25 +350,15 @@ _FIELDS = (*_NUMBERS, *_STRINGS, "seed", "record", "initial", "disturbances", "h
 
 @settings(max_examples=200, deadline=None)
 @given(field=st.sampled_from(_FIELDS), data=st.data())
-def test_garbage_in_any_run_toml_field_is_one_line_and_exit_2(tmp_path_factory, field, data):
+def test_garbage_in_any_run_toml_field_is_one_line_and_exit_2(cli, tmp_path_factory, field, data):
     value = data.draw(_wrong_for(field))
     p = tmp_path_factory.mktemp("garbage") / "run.toml"
     base = {"world": "analytic", "duration": 0.05, "record": False}
     base[field] = value
     p.write_text("\n".join(f"{k} = {_toml(v)}" for k, v in base.items()) + "\n")
-    import io
-    from contextlib import redirect_stderr, redirect_stdout
-
-    err, out = io.StringIO(), io.StringIO()
-    argv = sys.argv
-    sys.argv = ["bas-acc", "run", "--config", str(p)]
-    try:
-        with redirect_stderr(err), redirect_stdout(out), pytest.raises(SystemExit) as info:
-            cli.main()
-    finally:
-        sys.argv = argv
-    text = err.getvalue()
-    assert info.value.code == 2, (field, value, text, out.getvalue())
+    res = cli("run", "--config", p)
+    text = res.stderr
+    assert res.exit_code == 2, (field, value, text, res.stdout)
     assert text.startswith("error: ") and text.count("\n") == 1, (field, value, text)
     assert "Traceback" not in text
 

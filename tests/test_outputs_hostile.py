@@ -113,26 +113,18 @@ def test_export_never_writes_over_a_file_the_user_did_not_name(log, tmp_path):
     assert [p.name for p in written] == ["r.csv", "r.events.csv", "r.traffic.csv"]
 
 
-def test_layout_never_writes_over_its_default_file(log, tmp_path):
-    import typer
-    from typer.testing import CliRunner
-
-    from bas_acc.cli.logs import layout_cmd
-
-    app = typer.Typer()
-    app.command("layout")(layout_cmd)
-    app.command("other")(lambda: None)
+def test_layout_never_writes_over_its_default_file(log, tmp_path, cli):
     default = log.with_name("run.layout.json")
     default.write_text("{}\n")
     try:
-        res = CliRunner().invoke(app, ["layout", str(log)])
+        res = cli("layout", log)
         assert res.exit_code == 2 and default.read_text() == "{}\n"
         assert res.stderr == (
             f"error: out must be a new file (the default beside LOG), got out='{default}' "
             "(it exists, and a file not named on the command line is never written over)\n"
         )
         named = tmp_path / "mine.json"  # a name given: written (and printed)
-        res = CliRunner().invoke(app, ["layout", str(log), "-o", str(named)])
+        res = cli("layout", log, "-o", named)
         assert res.exit_code == 0 and res.stdout == f"{named}\n" and named.stat().st_size > 2
     finally:
         default.unlink()

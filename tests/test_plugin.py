@@ -24,16 +24,14 @@ def plugin_site(tmp_path_factory):
     return site
 
 
-def _bas_acc(site, cwd, *args):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(REPO)])}
-    return subprocess.run(
-        [sys.executable, "-m", "bas_acc.cli", *args],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+def _bas_acc(cli, site, cwd, *args):
+    """``bas-acc ARGS`` in a real process that finds the plugin on its path."""
+    path = os.pathsep.join([str(site), str(REPO)])
+    return cli.process(*args, cwd=cwd, env={"PYTHONPATH": path}, timeout=300)
 
 
-def test_the_plugin_is_listed_with_its_options(plugin_site, tmp_path):
-    p = _bas_acc(plugin_site, tmp_path, "controllers", "--json")
+def test_the_plugin_is_listed_with_its_options(cli, plugin_site, tmp_path):
+    p = _bas_acc(cli, plugin_site, tmp_path, "controllers", "--json")
     assert p.returncode == 0, p.stderr
     found = {c["name"]: c for c in json.loads(p.stdout)["controllers"]}
     assert found["linear-cth"]["class"] == "bas_acc_linear_cth:LinearCTH"
@@ -41,8 +39,8 @@ def test_the_plugin_is_listed_with_its_options(plugin_site, tmp_path):
     assert "pidb" in found  # the built-ins are still there
 
 
-def test_the_plugin_runs_and_settles_at_the_constant_time_headway_gap(plugin_site, tmp_path):
-    p = _bas_acc(plugin_site, tmp_path, "run", "--world", "analytic", "--controller",
+def test_the_plugin_runs_and_settles_at_the_constant_time_headway_gap(cli, plugin_site, tmp_path):
+    p = _bas_acc(cli, plugin_site, tmp_path, "run", "--world", "analytic", "--controller",
                  "linear-cth", "--k1", "0.3", "--duration", "100", "--out", "cth.mcap",
                  "--json")  # fmt: skip
     assert p.returncode == 0, p.stderr
@@ -60,19 +58,19 @@ def test_the_plugin_runs_and_settles_at_the_constant_time_headway_gap(plugin_sit
     assert v == pytest.approx(10.0, abs=1e-3) and D == pytest.approx(2.0 + 1.8 * 10.0, abs=1e-2)
 
 
-def test_the_plugin_refuses_a_bad_option_in_one_line(plugin_site, tmp_path):
-    p = _bas_acc(plugin_site, tmp_path, "run", "--world", "analytic", "--controller",
+def test_the_plugin_refuses_a_bad_option_in_one_line(cli, plugin_site, tmp_path):
+    p = _bas_acc(cli, plugin_site, tmp_path, "run", "--world", "analytic", "--controller",
                  "linear-cth", "--k1", "-1")  # fmt: skip
     assert p.returncode == 2 and p.stderr == "error: k1 must be > 0 [1/s²], got k1=-1.0\n"
 
 
-def test_the_plugin_runs_in_a_batch_next_to_pidb(plugin_site, tmp_path):
+def test_the_plugin_runs_in_a_batch_next_to_pidb(cli, plugin_site, tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text(
         '[base]\nworld = "analytic"\nduration = 5.0\n\n'
         '[axes]\ncontroller = ["pidb", "linear-cth"]\n'
     )
-    p = _bas_acc(plugin_site, tmp_path, "batch", str(spec), "--workers", "1", "-o", "out")
+    p = _bas_acc(cli, plugin_site, tmp_path, "batch", str(spec), "--workers", "1", "-o", "out")
     assert p.returncode == 0, p.stderr
     with (tmp_path / "out" / "results.csv").open(newline="") as f:
         rows = list(csv.DictReader(f))

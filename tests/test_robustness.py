@@ -15,11 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
-from typer.testing import CliRunner
 
 import bas_acc.robustness
-from bas_acc.cli.robustness import robustness_cmd
 from bas_acc.config import make_run_config
 from bas_acc.errors import ConfigError, WorldError
 from bas_acc.robustness import SweepConfig, parse_controllers, parse_floats, run_sweep
@@ -231,17 +228,9 @@ ARGS = ["robustness", "--amplitudes", "0,1,10", "--seeds", "4", "--hold", "0.01,
 
 
 @pytest.fixture(scope="module")
-def app():
-    a = typer.Typer()
-    a.command("robustness")(robustness_cmd)
-    a.command("noop")(lambda: None)  # two commands: the name is a sub-command, as in bas-acc
-    return a
-
-
-@pytest.fixture(scope="module")
-def sweep_run(app, tmp_path_factory):
+def sweep_run(cli, tmp_path_factory):
     out = tmp_path_factory.mktemp("rob")
-    res = CliRunner().invoke(app, [*ARGS, "-o", str(out), "--json"])
+    res = cli(*ARGS, "-o", out, "--json")
     assert res.exit_code == 0, (res.output, res.exception)
     return out, res
 
@@ -283,7 +272,7 @@ def test_pidb_k2_alpha_u_at_10_ms_hold_is_at_least_pids(sweep_run):
             assert not r["safe"] and r["z_status"].startswith("diverged")
 
 
-def test_bad_input_is_one_line_exit_2(app, tmp_path):
+def test_bad_input_is_one_line_exit_2(cli, tmp_path):
     for extra in (["--amplitudes", "1,x"], ["--controllers", "lqr"], ["--channel", "lead"],
                   ["--seeds", "0"]):  # fmt: skip
         args = [*ARGS, "-o", str(tmp_path)]
@@ -291,7 +280,7 @@ def test_bad_input_is_one_line_exit_2(app, tmp_path):
             args[args.index(extra[0]) + 1] = extra[1]
         else:
             args += extra
-        res = CliRunner().invoke(app, args)
+        res = cli(*args)
         assert res.exit_code == 2, (extra, res.output)
         assert res.stderr.startswith("error: ") and res.stderr.count("\n") == 1, res.stderr
 
@@ -306,7 +295,7 @@ def no_sweep(monkeypatch):
     monkeypatch.setattr(bas_acc.robustness, "run_sweep", refuse)
 
 
-def test_outputs_are_checked_before_any_run(app, tmp_path, no_sweep, monkeypatch):
+def test_outputs_are_checked_before_any_run(cli, tmp_path, no_sweep, monkeypatch):
     monkeypatch.chdir(tmp_path)
     Path("FILE").write_text("mine\n")
     Path("run.toml").write_text("duration = 5.0\n")
@@ -328,7 +317,7 @@ def test_outputs_are_checked_before_any_run(app, tmp_path, no_sweep, monkeypatch
     ]  # fmt: skip
     Path("robustness.json").write_text("duration = 5.0\n")  # a run TOML with that name
     for extra, message in cases:
-        res = CliRunner().invoke(app, [*ARGS, *extra])
+        res = cli(*ARGS, *extra)
         assert res.exit_code == 2, (extra, res.output, res.exception)
         assert res.stderr == f"error: {message}\n", extra
     assert Path("FILE").read_text() == "mine\n"

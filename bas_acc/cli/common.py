@@ -123,12 +123,16 @@ def print_json(obj: Any) -> None:
     sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
 
 
-def run_app(app: typer.Typer) -> None:
-    """Run ``app``; a usage error (unknown option, a mistyped value) is one line, exit 2."""
+def run_app(app: typer.Typer, args: list[str] | None = None, prog_name: str | None = None) -> None:
+    """Run ``app``; a usage error (unknown option, a mistyped value) is one line, exit 2.
+
+    ``args`` and ``prog_name`` default to the process's (``sys.argv``), as a console script's.
+    """
     from typer.exceptions import TyperException
 
     try:
-        code = app(standalone_mode=False)  # click returns typer.Exit's code in this mode
+        # click returns typer.Exit's code in this mode
+        code = app(args=args, prog_name=prog_name, standalone_mode=False)
     except typer.Exit as exc:
         raise SystemExit(exc.exit_code) from None
     except typer.Abort:

@@ -1,4 +1,7 @@
-"""Real logs from real runs, a raw MCAP reader for independent numbers, and the CLI runner."""
+"""Real logs from real runs, and a raw MCAP reader for independent numbers.
+
+``cli``, the CLI runner, is tests/conftest.py's, shared by every directory.
+"""
 
 from __future__ import annotations
 
@@ -8,33 +11,11 @@ from typing import Any
 
 import pytest
 import raw_mcap
-import typer
-from typer.testing import CliRunner, Result
 
-from bas_acc.cli.logs import LOG_COMMANDS
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.log import Recorder
 
 TAU = 1.8  # [s] the paper's time headway, the default of every run here
-
-
-def _app() -> typer.Typer:
-    app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    for name, fn in LOG_COMMANDS.items():
-        app.command(name)(fn)
-    return app
-
-
-@pytest.fixture(scope="session")
-def cli() -> Callable[..., Result]:
-    """``cli("check", path, ...)``: run a log command as the console script would."""
-    app = _app()
-    runner = CliRunner()
-
-    def invoke(*args: Any) -> Result:
-        return runner.invoke(app, [str(a) for a in args], catch_exceptions=False)
-
-    return invoke
 
 
 @pytest.fixture(scope="session")

@@ -9,10 +9,8 @@ import sys
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from bas_acc.analysis.platoon import max_deceleration, summarize_platoon
-from bas_acc.cli import app
 
 # 3 cars, 10 Hz, times from 100 s; IVS2 misses one cell; position and driver columns unused
 FILE = """Date,2019-07-04
@@ -36,14 +34,14 @@ def platoon(tmp_path):
     return p
 
 
-def _json(*args):
-    res = CliRunner().invoke(app, ["openacc", *map(str, args), "--json"])
+def _json(cli, *args):
+    res = cli("openacc", *args, "--json")
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)
 
 
-def test_metrics_by_hand(platoon):
-    s = _json(platoon)
+def test_metrics_by_hand(cli, platoon):
+    s = _json(cli, platoon)
     assert s["vehicles"] == 3 and s["samples"] == 5
     assert s["duration_s"] == pytest.approx(0.4)
     assert s["metadata"]["vehicle_order"] == ["Tesla", "BMW", "Audi"]
@@ -79,14 +77,14 @@ def test_amplification_uses_the_samples_both_cars_have():
     assert s["followers"][0]["missing_speed"] == 1
 
 
-def test_a_lead_at_constant_speed_has_no_gain_and_the_json_stays_strict(tmp_path):
+def test_a_lead_at_constant_speed_has_no_gain_and_the_json_stays_strict(cli, tmp_path):
     lines = FILE.splitlines(keepends=True)
     rows = [
         ",".join(["10" if j == 1 else c for j, c in enumerate(r.split(","))]) for r in lines[6:]
     ]
     p = tmp_path / "steady.csv"
     p.write_text("".join(lines[:6] + rows))
-    s = _json(p)  # json.loads of print_json's strict output: no NaN, no Infinity
+    s = _json(cli, p)  # json.loads of print_json's strict output: no NaN, no Infinity
     assert s["string"]["amplification_peak"] is None  # 4 / 0: no disturbance to amplify
     assert s["string"]["amplification_l2"] is None
     assert s["first"]["speed_std_mps"] == 0.0
@@ -99,8 +97,8 @@ def test_max_deceleration_skips_missing_samples():
     assert max_deceleration(t, v) == pytest.approx(10.0)
 
 
-def test_table_output_names_the_metrics(platoon):
-    res = CliRunner().invoke(app, ["openacc", str(platoon)], env={"COLUMNS": "200"})
+def test_table_output_names_the_metrics(cli, platoon):
+    res = cli("openacc", platoon, env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.output
     for words in ("amplification 1 → 3 (peak)", "4.000", "3.464", "min time gap", "1.83", "BMW"):
         assert words in res.stdout
@@ -138,7 +136,7 @@ def test_bad_files_exit_2_with_one_line(tmp_path, text, message):
     assert out.stderr.count("\n") == 1, out.stderr
 
 
-def test_missing_file_exits_2(tmp_path):
-    res = CliRunner().invoke(app, ["openacc", str(tmp_path / "none.csv")])
+def test_missing_file_exits_2(cli, tmp_path):
+    res = cli("openacc", tmp_path / "none.csv")
     assert res.exit_code == 2
     assert "no such file (an OpenACC CSV expected)" in res.output

@@ -2,8 +2,6 @@
 
 import json
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -92,14 +90,8 @@ def test_bad_gains_are_refused_before_the_run():
         resolve_run_config(world="analytic", gains="fast")
 
 
-def _cli(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "bas_acc.cli", *args], capture_output=True, text=True, timeout=120
-    )
-
-
-def test_cli_run_json_prints_one_object(tmp_path):
-    p = _cli(
+def test_cli_run_json_prints_one_object(cli, tmp_path):
+    p = cli.process(
         "run",
         "--world",
         "analytic",
@@ -144,8 +136,8 @@ def test_cli_run_json_prints_one_object(tmp_path):
         (("--scenario", "nowhere", "--world", "sumo"), "error: unknown scenario 'nowhere'"),
     ],
 )
-def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
-    p = _cli("run", "--world", "analytic", *args, "--out", str(tmp_path / "x.mcap"))
+def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, args, message):
+    p = cli.process("run", "--world", "analytic", *args, "--out", str(tmp_path / "x.mcap"))
     assert p.returncode == 2
     assert p.stderr.strip().startswith(message) and p.stderr.strip().count("\n") == 0
     assert p.stdout == ""

@@ -8,10 +8,8 @@ import json
 import numpy as np
 import pytest
 from raw_mcap import by_topic, raw_data
-from typer.testing import CliRunner
 
 from bas_acc.analysis import check_headway, summarize
-from bas_acc.cli.commands import app
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.log import read_log
 from bas_acc.log.scene import VEHICLE_LENGTH
@@ -177,9 +175,9 @@ HOSTILE = [
 
 
 @pytest.mark.parametrize(("args", "message"), HOSTILE)
-def test_hostile_inputs_are_one_line_exit_2(tmp_path, args, message):
+def test_hostile_inputs_are_one_line_exit_2(cli, tmp_path, args, message):
     given = ["run", "--world", "analytic", *args] if "--world" not in args else ["run", *args]
-    res = CliRunner().invoke(app, [*given, "--duration", "1", "-o", str(tmp_path / "x.mcap")])
+    res = cli(*given, "--duration", "1", "-o", tmp_path / "x.mcap")
     assert res.exit_code == 2, res.output
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], res.output
@@ -216,28 +214,27 @@ def test_scene_shows_every_vehicle(paper5):
         assert zone["size"]["x"] == pytest.approx(1.8 * ego["v"])
 
 
-def test_check_string_stable_exit_codes(tmp_path, paper5):
+def test_check_string_stable_exit_codes(cli, tmp_path, paper5):
     sine = _run(tmp_path, "sine1", lead=SINE, initial="15,15,40", duration=30)  # one follower
     string = summarize(read_log(sine.path)).get("string")
     assert string is None  # today's single-follower summary has no string key
-    runner = CliRunner()
-    plain = runner.invoke(app, ["check", str(sine.path)])
+    plain = cli("check", sine.path)
     assert plain.exit_code == 0 and plain.output.startswith("PASS")
-    res = runner.invoke(app, ["check", "--string-stable", str(sine.path)])
+    res = cli("check", "--string-stable", sine.path)
     from bas_acc.analysis.platoon_log import string_summary
 
     expected = string_summary(read_log(sine.path))
     assert expected["last"] == "ego" and expected["stable"] is not None
     assert res.exit_code == (0 if expected["stable"] else 1), res.output
     # the paper's constant lead: nothing to amplify, so --string-stable cannot certify it
-    res = runner.invoke(app, ["check", "--string-stable", str(paper5.path)])
+    res = cli("check", "--string-stable", paper5.path)
     assert res.exit_code == 2 and res.output.startswith("UNJUDGED"), res.output
     assert "does not vary" in res.output
 
 
-def test_export_reads_a_platoon_log_through_the_app(tmp_path, paper5):
+def test_export_reads_a_platoon_log_through_the_app(cli, tmp_path, paper5):
     """plot and export read platoon logs (tests/analysis/test_*_platoon.py); here the app's."""
     out = tmp_path / "x.csv"
-    res = CliRunner().invoke(app, ["export", str(paper5.path), "-o", str(out), "--vehicle", "f5"])
+    res = cli("export", paper5.path, "-o", out, "--vehicle", "f5")
     assert res.exit_code == 0, res.output
     assert len(out.read_text().splitlines()) == 1 + 10001  # header, one row per step of f5

@@ -16,10 +16,8 @@ import json
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from bas_acc.analysis.traffic import fuel_rate
-from bas_acc.cli import app
 from bas_acc.cosim.scenarios import SCENARIO_ROOT
 
 libsumo = pytest.importorskip("libsumo")
@@ -30,13 +28,13 @@ SEED = 1
 EVERY = 2  # steps between samples: 10 Hz
 
 
-def _run(tmp_path, *options: str) -> dict:
+def _run(cli, tmp_path, *options) -> dict:
     path = tmp_path / "ring.mcap"
-    res = CliRunner().invoke(app, ["run", "--world", "sumo", "--scenario", "ring", "--seed",
-                                   str(SEED), "--out", str(path), "--json", *options])  # fmt: skip
+    res = cli("run", "--world", "sumo", "--scenario", "ring", "--seed", SEED, "--out", path,
+              "--json", *options)  # fmt: skip
     assert res.exit_code == 0, res.output
     run_summary = json.loads(res.stdout)
-    res = CliRunner().invoke(app, ["inspect", str(path), "--json"])
+    res = cli("inspect", path, "--json")
     assert res.exit_code == 0, res.output
     return {"run": run_summary, "inspect": json.loads(res.stdout)}
 
@@ -67,8 +65,10 @@ def independent_ring() -> tuple[list[tuple[str, ...]], np.ndarray]:
     return ids, np.array(rows)
 
 
-def test_traffic_equals_an_independent_libsumo_loop(tmp_path):
-    out = _run(tmp_path, "--controller", "sumo-idm", "--dt", str(DT), "--duration", str(DURATION))
+def test_traffic_equals_an_independent_libsumo_loop(cli, tmp_path):
+    out = _run(
+        cli, tmp_path, "--controller", "sumo-idm", "--dt", str(DT), "--duration", str(DURATION)
+    )
     _, v = independent_ring()
     dt = DT * EVERY
     n = v.shape[1]
@@ -88,9 +88,9 @@ def test_traffic_equals_an_independent_libsumo_loop(tmp_path):
     assert spread > 1.0
 
 
-def test_pidb_keeps_its_headway_in_the_ring(tmp_path):
+def test_pidb_keeps_its_headway_in_the_ring(cli, tmp_path):
     """One PIDB (the scenario's v_d, τ_d, dt) among 21 human drivers as the wave forms: h > 0."""
-    out = _run(tmp_path, "--controller", "pidb", "--duration", "120")["inspect"]
+    out = _run(cli, tmp_path, "--controller", "pidb", "--duration", "120")["inspect"]
     assert out["min_h_m"] > 0 and out["violations"]["count"] == 0 and out["collisions"] == 0
     assert out["end_reason"] == "duration" and out["verdict"] == "pass"
     assert out["traffic"]["vehicles"] == 22

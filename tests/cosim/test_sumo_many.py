@@ -15,10 +15,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from raw_mcap import decoder
-from typer.testing import CliRunner
 
 from bas_acc.analysis import check_headway, summarize
-from bas_acc.cli.commands import app
 from bas_acc.cosim.run import resolve_run_config, run
 from bas_acc.log import read_log
 
@@ -286,10 +284,8 @@ HOSTILE = [
 
 
 @pytest.mark.parametrize(("args", "message"), HOSTILE)
-def test_hostile_inputs_are_one_line_exit_2(tmp_path, args, message):
-    res = CliRunner().invoke(
-        app, ["run", "--world", "sumo", *args, "--duration", "1", "-o", str(tmp_path / "x.mcap")]
-    )
+def test_hostile_inputs_are_one_line_exit_2(cli, tmp_path, args, message):
+    res = cli("run", "--world", "sumo", *args, "--duration", "1", "-o", tmp_path / "x.mcap")
     assert res.exit_code == 2, res.output
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and re.search(re.escape(message), lines[0]), res.output

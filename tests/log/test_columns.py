@@ -14,10 +14,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from bas_acc.analysis import summarize
-from bas_acc.cli import app
 from bas_acc.config import resolve_run_config
 from bas_acc.cosim.run import run
 from bas_acc.log import read_log
@@ -75,17 +73,17 @@ def _same(a: Any, b: Any, where: str = "") -> list[str]:
     return [] if a == b and type(a) is type(b) else [f"{where}: {a!r} != {b!r}"]
 
 
-def _json(args: list[str]) -> dict[str, Any]:
-    res = CliRunner().invoke(app, args)
+def _json(cli: Any, args: list[str]) -> dict[str, Any]:
+    res = cli(*args)
     assert res.exit_code == 0, res.output
     return json.loads(res.stdout)
 
 
 @pytest.mark.parametrize("args", [a for _, a in CASES], ids=[n for n, _ in CASES])
-def test_run_summary_equals_inspect_of_its_log(tmp_path: Path, args: list[str]) -> None:
+def test_run_summary_equals_inspect_of_its_log(cli: Any, tmp_path: Path, args: list[str]) -> None:
     log = tmp_path / "run.mcap"
-    ran = _json(["run", *args, "-o", str(log), "--json"])
-    inspected = _json(["inspect", str(log), "--json"])
+    ran = _json(cli, ["run", *args, "-o", str(log), "--json"])
+    inspected = _json(cli, ["inspect", str(log), "--json"])
     assert ran.pop("wall_s") >= 0
     assert set(ran) <= set(inspected), sorted(set(ran) - set(inspected))
     extra = set(inspected) - set(ran)
@@ -94,23 +92,23 @@ def test_run_summary_equals_inspect_of_its_log(tmp_path: Path, args: list[str]) 
     assert ran["topics"]["/ego/state"] > 0 and ran["duration_s"] > 0
 
 
-def test_cases_cover_collision_cut_in_and_disturbance(tmp_path: Path) -> None:
+def test_cases_cover_collision_cut_in_and_disturbance(cli: Any, tmp_path: Path) -> None:
     """The cases above include what the issue names (checked on the logs of two of them)."""
     kinds: set[str] = set()
     for name, args in CASES:
         if name in ("sumo-emergency_brake-pid", "highway", "sumo-highway_merge"):
             out = tmp_path / f"{name}.mcap"
-            _json(["run", *args, "-o", str(out), "--json"])
+            _json(cli, ["run", *args, "-o", str(out), "--json"])
             kinds |= {e["kind"] for e in read_log(out).events}
     assert {"collision", "lead_changed"} <= kinds
     assert any("--disturbance" in a for _, a in CASES)
 
 
-def test_no_record_prints_the_full_summary(tmp_path: Path) -> None:
+def test_no_record_prints_the_full_summary(cli: Any, tmp_path: Path) -> None:
     """``--no-record`` gives the same summary as a logged run of the same seed (no file)."""
     args = ["run", "--world", "analytic", "--scenario", "paper", "--duration", "10", "--json"]
-    logged = _json([*args, "-o", str(tmp_path / "a.mcap")])
-    unlogged = _json([*args, "--no-record", "-o", str(tmp_path / "b.mcap")])
+    logged = _json(cli, [*args, "-o", str(tmp_path / "a.mcap")])
+    unlogged = _json(cli, [*args, "--no-record", "-o", str(tmp_path / "b.mcap")])
     assert not (tmp_path / "b.mcap").exists()
     assert unlogged.pop("path") is None and logged.pop("path") == str(tmp_path / "a.mcap")
     logged.pop("wall_s"), unlogged.pop("wall_s")
@@ -140,12 +138,12 @@ def test_overflow_falls_back_to_reading_the_log(tmp_path: Path, monkeypatch: Any
 RUN = ["run", "--world", "analytic", "--scenario", "paper", "--json"]
 
 
-def test_log_rate_decimates_the_per_step_topics_only(tmp_path: Path) -> None:
+def test_log_rate_decimates_the_per_step_topics_only(cli: Any, tmp_path: Path) -> None:
     # 10.05 s at dt = 0.01: steps 0..1005; every 10th (0, 10, ..., 1000) and the last (1005);
     # with a disturbance, so that /disturbance is written (a run without one leaves it out)
     given = [*RUN, "--duration", "10.05", "--disturbance", "actuator:uniform(amp=1*M*g, hold=0.1)"]
-    full = _json([*given, "--seed", "2", "-o", str(tmp_path / "full.mcap")])
-    ran = _json([*given, "--seed", "2", "--log-rate", "10", "-o", str(tmp_path / "d.mcap")])
+    full = _json(cli, [*given, "--seed", "2", "-o", str(tmp_path / "full.mcap")])
+    ran = _json(cli, [*given, "--seed", "2", "--log-rate", "10", "-o", str(tmp_path / "d.mcap")])
     log, ref = read_log(tmp_path / "d.mcap"), read_log(tmp_path / "full.mcap")
     assert ref.counts["/ego/state"] == ref.counts["/disturbance"] == 1006
     assert np.any(log.topic("/disturbance")["actuator"] != 0)
@@ -159,7 +157,7 @@ def test_log_rate_decimates_the_per_step_topics_only(tmp_path: Path) -> None:
     # the run's metrics are at full rate: those of the undecimated run
     for key in ("min_h_m", "min_time_headway_s", "max_abs_z", "rms_jerk_mps3", "min_ttc_s"):
         assert ran[key] == full[key], key
-    inspected = _json(["inspect", str(tmp_path / "d.mcap"), "--json"])
+    inspected = _json(cli, ["inspect", str(tmp_path / "d.mcap"), "--json"])
     assert any("decimated log" in w and "10 Hz" in w for w in inspected["warnings"])
     assert inspected["verdict"] == "pass", inspected["unjudgeable_reasons"]
     assert inspected["rms_jerk_mps3"] != full["rms_jerk_mps3"]  # recomputed at 10 Hz
@@ -176,25 +174,27 @@ def test_log_rate_decimates_the_per_step_topics_only(tmp_path: Path) -> None:
         ("30", "log_rate must divide the control rate 1/dt = 100 Hz"),
     ],
 )
-def test_bad_log_rate_is_one_line_exit_2(tmp_path: Path, value: str, expected: str) -> None:
+def test_bad_log_rate_is_one_line_exit_2(
+    cli: Any, tmp_path: Path, value: str, expected: str
+) -> None:
     out = tmp_path / "x.mcap"
-    res = CliRunner().invoke(app, [*RUN, "--duration", "1", f"--log-rate={value}", "-o", str(out)])
+    res = cli(*RUN, "--duration", "1", f"--log-rate={value}", "-o", out)
     assert res.exit_code == 2, res.output
     assert expected in res.output and "Traceback" not in res.output
     assert not out.exists()
 
 
-def test_log_rate_from_a_toml_and_a_batch(tmp_path: Path) -> None:
+def test_log_rate_from_a_toml_and_a_batch(cli: Any, tmp_path: Path) -> None:
     toml = tmp_path / "run.toml"
     toml.write_text('world = "analytic"\nduration = 2.0\nlog_rate = 20\n')
-    _json(["run", "--config", str(toml), "-o", str(tmp_path / "t.mcap"), "--json"])
+    _json(cli, ["run", "--config", str(toml), "-o", str(tmp_path / "t.mcap"), "--json"])
     assert read_log(tmp_path / "t.mcap").counts["/ego/state"] == 41  # 0, 5, ..., 200
     spec = tmp_path / "b.toml"
     spec.write_text(
         '[batch]\nname = "lr"\n[base]\nworld = "analytic"\nduration = 2.0\nlog_rate = 20\n'
         "[axes]\nseed = [1, 2]\n"
     )
-    res = CliRunner().invoke(app, ["batch", str(spec), "--workers", "1", "-o", str(tmp_path / "b")])
+    res = cli("batch", spec, "--workers", "1", "-o", tmp_path / "b")
     assert res.exit_code == 0, res.output
     logs = sorted((tmp_path / "b" / "runs").glob("*.mcap"))
     assert len(logs) == 2 and all(read_log(p).counts["/ego/state"] == 41 for p in logs)

@@ -36,7 +36,6 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 import bas_acc
-from bas_acc import cli
 from bas_acc.log import read_log
 from bas_acc.log.live import LiveView
 
@@ -318,12 +317,9 @@ def test_a_live_view_needs_the_log():
         run(cfg, live=view)
 
 
-def _cli_run(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["bas-acc", *RUN, "--duration", "1", *args])
-    with pytest.raises(SystemExit) as info:
-        cli.main()
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
+def _cli_run(cli, *args):
+    res = cli(*RUN, "--duration", "1", *args)
+    return res.exit_code, res.stdout, res.stderr
 
 
 @pytest.fixture
@@ -348,12 +344,10 @@ def busy_port():
         (("--live", "--port", "BUSY"), "cannot be used for --live (Failed to bind port: Address already in use"),  # noqa: E501
     ],
 )  # fmt: skip
-def test_bad_live_options_are_one_line_exit_2_before_the_run(
-    tmp_path, monkeypatch, capsys, busy_port, args, words
-):
+def test_bad_live_options_are_one_line_exit_2_before_the_run(tmp_path, cli, busy_port, args, words):
     out_path = tmp_path / "x.mcap"
     args = tuple(str(busy_port) if a == "BUSY" else a for a in args)
-    code, out, err = _cli_run(monkeypatch, capsys, *args, "-o", str(out_path))
+    code, out, err = _cli_run(cli, *args, "-o", out_path)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ") and words in err, err
     assert out == "" and not out_path.exists()  # refused before the run

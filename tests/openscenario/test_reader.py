@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -95,14 +93,9 @@ def test_schema_violation_refused_with_its_line(tmp_path):
         read_scenario(bad)
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "bas_acc.cli", *args], capture_output=True,
-                          text=True, timeout=120)  # fmt: skip
-
-
-def test_cli_refuses_before_the_run(tmp_path):
+def test_cli_refuses_before_the_run(cli, tmp_path):
     out = tmp_path / "never.mcap"
-    r = cli("run", "--scenario-file", str(HERE / "unsupported.xosc"), "-o", str(out))
+    r = cli.process("run", "--scenario-file", str(HERE / "unsupported.xosc"), "-o", str(out))
     assert r.returncode == 2
     assert r.stderr.strip() == f"error: {UNSUPPORTED}" and r.stdout == ""
     assert not out.exists()
@@ -122,11 +115,11 @@ def test_unknown_catalogue_entry_refused_naming_the_reference():
                            param={"LeadVehicle_Model": "bicycle"})  # fmt: skip
 
 
-def test_cli_param_overrides_the_declaration(tmp_path):
+def test_cli_param_overrides_the_declaration(cli, tmp_path):
     import json
 
     out = tmp_path / "run.mcap"
-    r = cli("run", "--scenario-file", str(ALKS_432), "--param", "Ego_InitSpeed_Ve0_kph=36",
+    r = cli.process("run", "--scenario-file", str(ALKS_432), "--param", "Ego_InitSpeed_Ve0_kph=36",
             "--param", "LeadVehicle_Init_HeadwayTime_s=3", "-o", str(out), "--json")  # fmt: skip
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
