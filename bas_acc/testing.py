@@ -87,6 +87,10 @@ def _json_text(value: Any) -> str | None:
     return None
 
 
+def _number_or_none(x: object) -> bool:
+    return x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+
+
 class _Steps:
     """A recorder that keeps each step's record, and the events, to compare two runs."""
 
@@ -107,7 +111,8 @@ def check_controller(cls: type, **options: Any) -> None:
     objects it declares, defaults filled in. The class must have what the registry asks
     (``reset``, ``step``), take the run's ``v_d`` and ``tau_d`` keywords, return a
     finite :class:`~bas_acc.controllers.base.Command` from ``step`` with and
-    without a lead (``D=None``), report ``internal_state()`` as a dict, and, run
+    without a lead (``D=None``), report ``internal_state()`` as a dict (its ``z`` and
+    ``beta``, and ``barrier_state()`` if defined, numbers or None), and, run
     by the real loop in the analytic world (the paper's start, 10 s), command the
     same again after ``reset``: a controller is a function of its observations and
     of its own state, which ``reset`` restarts. A controller whose
@@ -131,6 +136,7 @@ def check_controller(cls: type, **options: Any) -> None:
     from bas_acc.controllers import CONTROLLERS, Observation
     from bas_acc.cosim.loop import _bad_command, _what, simulate
     from bas_acc.cosim.world import world_class
+    from bas_acc.log.topics import StepRecord
     from bas_acc.plugins import check_options, failure, plugin_call, plugin_name
     from bas_acc.vehicle import resistance
 
@@ -166,9 +172,14 @@ def check_controller(cls: type, **options: Any) -> None:
                 f"{who} internal_state() has no z or beta (None if it has no barrier state): "
                 f"{sorted(state)}"
             )
-        bad = _json_text(state)
-        if bad is not None:
-            raise failure(controller, "internal_state", f"returned {state!r}, not JSON: {bad}")
+        values = [("internal_state", (state.get("z"), state.get("beta")))]
+        barrier_of = getattr(controller, "barrier_state", None)
+        if barrier_of is not None:
+            values.append(("barrier_state", plugin_call(controller, "barrier_state", barrier_of)))
+        for call, zb in values:  # what the loop logs on /acc/bas each step
+            if not (isinstance(zb, tuple) and len(zb) == 2 and all(_number_or_none(x) for x in zb)):
+                raise failure(controller, call, f"gave (z, beta) = {zb!r}, expected two numbers "
+                              "or None")  # fmt: skip
     for note in sorted(notes):
         warnings.warn(note, UserWarning, stacklevel=2)
     if getattr(controller, "simulator_model", ""):
@@ -182,13 +193,15 @@ def check_controller(cls: type, **options: Any) -> None:
         runs.append(steps.steps)
     first, again = runs
     for a, b in zip(first, again, strict=False):
-        if a != b:  # the record's u (index 14): the command
+        if a != b:
+            name, was, now = next((n, x, y) for n, x, y in zip(StepRecord._fields, a, b,
+                                                               strict=True) if x != y)  # fmt: skip
             raise failure(
                 controller,
                 "reset",
-                f"did not restart it: the same observations then gave u={b[14]!r} N/s "
-                f"where the first run gave u={a[14]!r} N/s (a controller is a function of "
-                "its observations and of its own state, which reset restarts)",
+                f"did not restart it: the same start then gave {name}={now!r} where the first "
+                f"run gave {name}={was!r} (a controller is a function of its observations and "
+                "of its own state, which reset restarts)",
                 a[0],
             )
     if len(first) != len(again):
@@ -344,11 +357,9 @@ def check_world(cls: type, **options: Any) -> None:
         return [s, *_drive(world, s, lambda s: s.ego_v + 0.5, round(1.0 / world.dt), notes)]
 
     world = make()
-    entered = plugin_call(world, "__enter__", world.__enter__)
-    if entered is not world:
-        world.close()
-        raise failure(world, "__enter__", f"returned {entered!r}, expected the world itself")
-    with world:
+    with world as entered:
+        if entered is not world:
+            raise failure(world, "__enter__", f"returned {entered!r}, expected the world itself")
         if not math.isclose(world.dt, cfg.dt, rel_tol=1e-12):
             raise failure(world, "dt", f"is {world.dt!r}, the run's dt is {cfg.dt!r} s")
         s0 = _check_snapshot(world, "reset", plugin_call(world, "reset", world.reset, seed=0),

@@ -151,6 +151,14 @@ class StateNotADict(Counting):
         return ("z", None)
 
 
+class BadBarrier(StateNotADict):
+    def internal_state(self):
+        return {"z": None, "beta": None}
+
+    def barrier_state(self):
+        return "z"
+
+
 class NoStep:
     def reset(self, observation):
         pass
@@ -189,30 +197,26 @@ def test_the_example_plugins_controller_passes_with_its_options_checked(linear_c
             "argument 'tau_d'",
         ),  # fmt: skip
         (StateNotADict, "internal_state returned tuple ('z', None), expected a dict"),
-        (
-            Counting,
-            "reset did not restart it: the same observations then gave u=1.0 N/s where "
-            "the first run gave u=3.0 N/s",
-        ),  # fmt: skip
+        (BadBarrier, "barrier_state gave (z, beta) = 'z', expected two numbers or None"),
     ],
 )
 def test_check_controller_names_the_plugin_and_the_rule(cls, message):
-    # Counting: two direct steps, then the loop's first run starts at n = 3, the second at
-    # n = 1003 after 1000 steps; the first run's u = 3 at t = 0, the second's 1003: hence the
-    # message is about the run after reset, pinned below by its start
-    expected = f"controller {ref(cls)!r} {message}"
-    if cls is Counting:
-        with pytest.raises(PluginError) as info:
-            check_controller(cls)
-        text = str(info.value)
-        steps = round(10.0 / 0.01)  # the checker's run: 10 s at dt = 0.01 s, its first step too
-        assert text.startswith(f"controller {ref(cls)!r} reset did not restart it: the same "
-                               f"observations then gave u={3.0 + steps + 1:.1f} N/s where the "
-                               "first run gave u=3.0 N/s")  # fmt: skip
-        assert text.endswith(" at t=0.000 s")
-        return
-    with pytest.raises(PluginError, match=re.escape(expected)):
+    with pytest.raises(PluginError, match="^" + re.escape(f"controller {ref(cls)!r} {message}")):
         check_controller(cls)
+
+
+def test_check_controller_finds_a_reset_that_does_not_restart_the_controller():
+    # u = the step count: two direct steps (n = 1, 2), then the checker's first run in the
+    # loop, 10 s at dt = 0.01 s and its step at t = 0 (n = 3 ... 1003); the run after reset
+    # starts at n = 1004 where the first started at 3
+    first = 3
+    again = first + round(10.0 / 0.01) + 1
+    with pytest.raises(PluginError, match="^" + re.escape(
+        f"controller {ref(Counting)!r} reset did not restart it: the same start then gave "
+        f"u={float(again)!r} where the first run gave u={float(first)!r} (a controller is a "
+        "function of its observations and of its own state, which reset restarts) at t=0.000 s"
+    ) + "$"):  # fmt: skip
+        check_controller(Counting)
 
 
 def test_check_controller_refuses_a_class_without_step():
