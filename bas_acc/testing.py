@@ -392,8 +392,7 @@ def check_world(cls: type, **options: Any) -> None:
                 raise failure(world, "traffic", f"returned {traffic!r}, expected None or a "
                               "TrafficSnapshot of as many speeds as ids")  # fmt: skip
         seeded = first_second(world, 3)
-        for label, other in (("reset(seed=3) again", first_second(world, 3)),):
-            _same(world, label, seeded, other)
+        _same(world, "reset(seed=3) again", seeded, first_second(world, 3))
         _same(world, f"reset() (the run's seed {cfg.seed})", first_second(world, cfg.seed),
               first_second(world, None))  # fmt: skip
     plugin_call(world, "close", world.close)  # a second close: safe
