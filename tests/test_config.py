@@ -115,7 +115,7 @@ def test_bad_values_fail_with_one_line(overrides, message):
         ({"world": "sumo", "lead": "constant(v=3)"}, "lead applies only to world analytic"),
         ({"world": "sumo", "initial": "10,18,150"}, "initial applies only to world analytic"),
         ({"world": "highway", "initial": "10,18,150"}, "initial applies only to world analytic"),
-        ({"scenario": "ring", "sumo_config": "bas_acc/scenarios/paper/paper.sumocfg"},
+        ({"scenario": "ring", "sumo_config": "sumo_configs/paper/paper.sumocfg"},
          "give scenario or sumo_config, not both"),
         ({"world": "analytic", "sumo_config": "/nonexistent"}, "sumo_config applies only to world sumo"),
         ({"world": "analytic", "ego": "ego"}, "ego applies only to world sumo"),

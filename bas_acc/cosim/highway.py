@@ -2,7 +2,7 @@
 
 highway-env (default ``highway-v0``) simulates the traffic; SUMO holds the
 follower ("ego") and one mirrored vehicle, the lead, on a straight road of the
-same lanes (``bas_acc/scenarios/highway_env/``: 10 km, 4-m lanes). The two run in
+same lanes (``sumo_configs/highway_env/``: 10 km, 4-m lanes). The two run in
 lockstep at an integer ratio: SUMO and the controller at ``1/dt`` (100 Hz),
 highway-env at its ``simulation_frequency`` (default 10 Hz, so 10 SUMO steps
 per highway-env step).
@@ -55,7 +55,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
-from bas_acc.cosim.scenarios import SCENARIO_ROOT
+from bas_acc.cosim.scenarios import scenario_dir
 from bas_acc.cosim.sumo import MODEL_VTYPES, EgoModel, SumoWorld
 from bas_acc.cosim.world import BaseWorld, TrafficSnapshot, WorldEvent, WorldSnapshot
 from bas_acc.errors import ConfigError, WorldError, check_positive
@@ -73,7 +73,7 @@ __all__ = [
 ]
 
 #: Folder of the SUMO networks and template routes of the highway world.
-HIGHWAY_SUMO_ROOT = SCENARIO_ROOT / "highway_env"
+HIGHWAY_SUMO_ROOT = scenario_dir("highway_env")
 #: Lane counts with a shipped network ``lanes_<n>.net.xml``.
 MAX_LANES = 6
 _ROAD_LENGTH = 10_000.0  # [m] highway-env's straight_road_network default, and the SUMO edge

@@ -1,4 +1,4 @@
-"""SUMO scenarios shipped in ``bas_acc/scenarios/``: one folder each, with a ``scenario.toml``.
+"""SUMO scenarios shipped in ``sumo_configs/``: one folder each, with a ``scenario.toml``.
 
 A scenario folder holds the SUMO inputs (``<name>.sumocfg``, ``.net.xml``,
 ``.rou.xml``), the plain-XML sources of the network, the script that
@@ -24,8 +24,10 @@ regenerates the network, and ``scenario.toml``::
     v_ego = 18.0
     gap = 150.0            # [m] bumper to bumper
 
-Only this module knows the file layout; :mod:`bas_acc.cosim.sumo` takes the
-resulting :class:`Scenario`.
+The folders live in the repository's top-level ``sumo_configs/``, installed as the package
+``bas_acc.sumo_configs`` (a build-time mapping in ``pyproject.toml``); :func:`scenario_dir`
+is where the code finds them. Only this module knows the file layout; :mod:`bas_acc.cosim.sumo`
+takes the resulting :class:`Scenario`.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import bas_acc.sumo_configs
 from bas_acc.errors import ConfigError
 
 __all__ = [
@@ -47,6 +50,7 @@ __all__ = [
     "InitialConditions",
     "Scenario",
     "list_scenarios",
+    "scenario_dir",
     "load_scenario",
     "named_scenario",
     "scenario_run_fields",
@@ -57,7 +61,8 @@ __all__ = [
     "read_routes",
 ]
 
-SCENARIO_ROOT = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIO_ROOT = Path(bas_acc.sumo_configs.__file__).resolve().parent
+"""The folder of the bundled scenarios: ``sumo_configs/`` in a checkout, installed or editable."""
 
 _KEYS = {
     "description",
@@ -336,6 +341,20 @@ def _from_folder(folder: Path) -> Scenario:
         ego_lane_change=_bool(raw, "ego_lane_change", where, False),
         initial=_initial(raw, where),
     )
+
+
+def scenario_dir(name: str) -> Path:
+    """The folder of the bundled SUMO scenario ``name`` (``sumo_configs/<name>/``).
+
+    Raises
+    ------
+    ConfigError
+        If no bundled folder is called ``name``.
+    """
+    names = sorted({p.parent.name for p in SCENARIO_ROOT.glob("*/*.sumocfg")})
+    if name not in names:
+        raise ConfigError(f"unknown SUMO scenario folder {name!r}; available: {', '.join(names)}")
+    return SCENARIO_ROOT / name
 
 
 def list_scenarios(root: Path = SCENARIO_ROOT) -> list[Scenario]:

@@ -26,14 +26,14 @@ from mcap.writer import Writer
 from mcap_protobuf.decoder import DecoderFactory
 from typer.testing import CliRunner
 
-import bas_acc
 from bas_acc.analysis import check_file, summarize, write_junit
 from bas_acc.cli import app
+from bas_acc.cosim.scenarios import scenario_dir
 from bas_acc.log import read_log
 from bas_acc.log.topics import EVENT_KINDS, JUDGEABLE_END_REASONS, UNJUDGEABLE_END_REASONS
 
 TAU = 1.8  # [s] every run here
-NET = Path(bas_acc.__file__).parent / "scenarios" / "paper" / "paper.net.xml"
+NET = scenario_dir("paper") / "paper.net.xml"
 
 # The paper's road, a lead at 10 m/s, the ego behind it, and a human-driven car that
 # cannot brake (decel and emergencyDecel 0.5 m/s²) inserted behind the ego at 35 m/s

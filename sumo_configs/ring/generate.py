@@ -17,7 +17,7 @@ seed, instead of after 250 s from the 1-m displacement alone. Ego (``ego``) is a
 driver too, so running the files as they are is the ring with zero controlled vehicles;
 ``bas-acc run`` commands ego's speed instead (speed mode 0).
 The ring is four 57.5-m arcs with their length set explicitly and no internal junction lanes,
-so the route length is exactly 230 m.  Run: ``.venv/bin/python bas_acc/scenarios/ring/generate.py``.
+so the route length is exactly 230 m.  Run: ``.venv/bin/python sumo_configs/ring/generate.py``.
 """
 
 import math

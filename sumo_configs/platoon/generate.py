@@ -5,7 +5,7 @@
 The same script makes ``platoon`` (sinusoidal lead) and ``platoon_brake`` (braking lead):
 it names its files after the folder it sits in, and the lead's speed is scripted in that
 folder's ``scenario.toml``, not here. Writes <name>.nod.xml, <name>.edg.xml, <name>.rou.xml
-and runs netconvert for <name>.net.xml. Run: ``.venv/bin/python bas_acc/scenarios/platoon/generate.py``.
+and runs netconvert for <name>.net.xml. Run: ``.venv/bin/python sumo_configs/<name>/generate.py``.
 
 Vehicles (front bumpers along the road, all at 30 m/s at t = 0, 60 m bumper to bumper, so
 h = 60 − 1.8·30 = 6 m > 0 for every pair): ``lead`` at 530 m, then ``f1`` (465 m, the ego
