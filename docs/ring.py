@@ -1,6 +1,6 @@
 """The ring with zero controlled vehicles: the three traffic metrics of bas_acc.analysis.traffic.
 
-Runs ``bas_acc/scenarios/ring`` through libsumo with every vehicle SUMO-driven (the files
+Runs ``sumo_configs/ring`` through libsumo with every vehicle SUMO-driven (the files
 as they are), reads every vehicle's speed each step, and prints a Markdown table of
 speed_std, braking_events and fuel_proxy over the wave (300–600 s) and over the whole run,
 one row per seed, then the mean. Run: ``python docs/ring.py [--seeds 5] [--dt 0.1]``.

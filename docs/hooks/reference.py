@@ -455,7 +455,9 @@ def scenarios_page() -> str:
         [
             "# Scenarios\n",
             "Generated from `bas_acc.cosim.scenarios.list_scenarios()` when the site is built; "
-            "`bas-acc scenarios` lists the same. Each is a folder with its `.sumocfg`, network, "
+            "`bas-acc scenarios` lists the same. Each is a folder of the repository's top-level "
+            "`sumo_configs/` (installed as `bas_acc.sumo_configs`, found by "
+            "`bas_acc.cosim.scenarios.scenario_dir(name)`) with its `.sumocfg`, network, "
             "routes, `scenario.toml`, the plain-XML sources and the script that generated the "
             "network. The settings below are the run's defaults when the scenario is chosen "
             "(`--scenario NAME`; in the analytic world the scenario's initial state and "
