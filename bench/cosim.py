@@ -136,18 +136,18 @@ def cosim_run_public_api(record: bool, folder: Path, **options: Any) -> tuple[fl
     """:func:`cosim_run` with ``SumoWorld`` on libsumo's public API (no ``_libsumo`` module)."""
     import types
 
-    import bas_acc.cosim.sumo as sumo
+    from bas_acc.cosim.sumo import binding
 
-    real = sumo._libsumo
+    real = binding._libsumo
 
     def public_only() -> Any:
         return types.SimpleNamespace(**{k: v for k, v in vars(real()).items() if k != "_libsumo"})
 
-    sumo._libsumo = public_only
+    binding._libsumo = public_only
     try:
         return cosim_run(record, folder, **options)
     finally:
-        sumo._libsumo = real
+        binding._libsumo = real
 
 
 def highway_run(

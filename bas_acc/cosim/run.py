@@ -335,7 +335,7 @@ def _run_platoon(
     vehicles = getattr(world, "vehicles", None) if hasattr(world, "observe_vehicles") else None
     names = None
     if vehicles is not None:  # a world that controls several itself (SUMO)
-        from bas_acc.cosim.sumo import vehicle_controllers
+        from bas_acc.cosim.sumo.options import vehicle_controllers
 
         names = vehicle_controllers(cfg, vehicles)
     controllers = platoon_controllers(cfg, n, names)

@@ -134,6 +134,6 @@ def test_run_with_f1_controlled_follows_the_scripted_lead(tmp_path, name):
     lead = log.topic("/lead/state")
     assert set(lead["id"]) == {"lead"}
     scenario = load_scenario(name)
-    # log time starts at ego's insertion, one dt after SUMO's clock (cosim/sumo.py)
+    # log time starts at ego's insertion, one dt after SUMO's clock (cosim/sumo/world.py)
     expected = [scenario.lead_speed_at(t + cfg.dt) for t in lead["t"]]
     np.testing.assert_allclose(lead["v"], expected, atol=1e-9)
