@@ -57,6 +57,7 @@ __all__ = [
     "verdict_of",
     "EXIT_CODES",
     "BadLog",
+    "verdict_object",
     "check_file",
     "check_options",
     "Violation",
@@ -517,6 +518,28 @@ class BadLog:
 
     path: str
     message: str
+
+
+def verdict_object(result: Any) -> dict[str, Any]:
+    """One log's verdict as plain data, as ``bas-acc check --json`` prints it.
+
+    ``path``, ``verdict`` (pass, fail or unjudged), its ``exit_code``, the
+    ``unjudgeable_reasons``, the smallest h ``min_h_m`` and the verdict ``line``; a
+    log that cannot be read or judged (a :class:`BadLog`) is unjudged with its reason.
+    The service's ``/runs/ID/check`` answers the same object.
+    """
+    if isinstance(result, BadLog):
+        return {"path": result.path, "verdict": "unjudged", "exit_code": EXIT_CODES["unjudged"],
+                "unjudgeable_reasons": [result.message], "min_h_m": None,
+                "line": f"UNJUDGED {result.path}: {result.message}"}  # fmt: skip
+    return {
+        "path": result.path,
+        "verdict": result.verdict,
+        "exit_code": EXIT_CODES[result.verdict],
+        "unjudgeable_reasons": list(result.unjudged),
+        "min_h_m": result.min_h_m,
+        "line": result.line(),
+    }
 
 
 def _with_string(check: HeadwayCheck, log: Any) -> Any:

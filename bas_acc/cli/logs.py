@@ -206,10 +206,13 @@ def check_cmd(
             "--string-stable", help="also fail a run whose string amplifies the lead's disturbance"
         ),
     ] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="print one JSON object: each log's verdict and reasons")
+    ] = False,
 ) -> None:
     """Check logs for headway violations: exit 0 all certified, 1 a violation, 2 bad or unjudged."""
     from bas_acc.analysis import write_junit
-    from bas_acc.analysis.headway import check_options
+    from bas_acc.analysis.headway import EXIT_CODES, check_options, verdict_object
     from bas_acc.analysis.standards import check_min_ttc, parse_iso_limits
     from bas_acc.outputs import output_file
 
@@ -224,22 +227,32 @@ def check_cmd(
     code = 0
     for path in paths:
         t0 = time.perf_counter()
-        result, log_code = _check_one(path, tau, min_gap, grace, **standards)
+        result, log_code = _check_one(path, tau, min_gap, grace, quiet=as_json, **standards)
         code = max(code, log_code)
         results.append((result, time.perf_counter() - t0))
     if junit is not None:
         write_junit(results, junit)
+    if as_json:
+        verdict = {v: k for k, v in EXIT_CODES.items()}[code]
+        logs = [verdict_object(result) for result, _ in results]
+        print_json({"verdict": verdict, "exit_code": code, "logs": logs})
     raise typer.Exit(code)
 
 
 def _check_one(
-    path: Path, tau: float | None, min_gap: float | None, grace: float, **standards: Any
+    path: Path,
+    tau: float | None,
+    min_gap: float | None,
+    grace: float,
+    *,
+    quiet: bool = False,
+    **standards: Any,
 ) -> tuple[Any, int]:
     """Judge one log (:func:`bas_acc.analysis.check_file`) and print what it found.
 
     The reader's warnings go to stderr, then the verdict line to stdout (``PASS``,
-    ``FAIL``, ``UNJUDGED``); a log that cannot be read or judged is one ``error: …``
-    line on stderr.
+    ``FAIL``, ``UNJUDGED``; none with ``quiet``, ``--json`` prints them all at the end);
+    a log that cannot be read or judged is one ``error: …`` line on stderr.
     """
     from bas_acc.analysis import BadLog, check_file
 
@@ -248,7 +261,8 @@ def _check_one(
         typer.echo(f"error: {result.message}", err=True)
     else:
         _warn(log)
-        typer.echo(result.line())
+        if not quiet:
+            typer.echo(result.line())
     return result, code
 
 

@@ -72,17 +72,10 @@ def check(folder: Path) -> dict[str, Any]:
     """The verdict of ``bas-acc check`` of the log: pass, fail or unjudged, with its reasons."""
 
     def make() -> dict[str, Any]:
-        from bas_acc.analysis import BadLog
+        from bas_acc.analysis.headway import verdict_object
 
         result, _ = _judge(folder)
-        if isinstance(result, BadLog):
-            return {"verdict": "unjudged", "unjudgeable_reasons": [result.message],
-                    "line": f"UNJUDGED {result.path}: {result.message}"}  # fmt: skip
-        return {
-            "verdict": result.verdict,
-            "unjudgeable_reasons": list(result.unjudged),
-            "line": result.line(),
-        }
+        return verdict_object(result)  # one entry of `bas-acc check --json`'s "logs"
 
     return _cached_json(folder / "check.json", make)
 

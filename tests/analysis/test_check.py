@@ -197,3 +197,26 @@ def test_a_violation_ends_where_the_lead_disappears(cli, steps_log, tmp_path):
     assert field(res.stdout, "duration") == pytest.approx(0.5)
     summary = json.loads(cli("inspect", path, "--json").stdout)
     assert summary["violations"] == {"count": 1, "first_t_s": 1.0, "total_s": pytest.approx(0.5)}
+
+
+def test_check_json_is_one_object_with_each_logs_verdict(cli, tmp_path):
+    """--json: one object on stdout, each log as its own `check` judges it, the worst code."""
+    safe, unsafe, junk = tmp_path / "safe.mcap", tmp_path / "pid.mcap", tmp_path / "junk.mcap"
+    base = ["run", "--world", "analytic", "--duration", "20"]
+    assert cli(*base, "--controller", "pidb", "-o", str(safe)).exit_code == 0
+    cli(*base, "--controller", "pid", "-o", str(unsafe))  # drives into the lead
+    junk.write_bytes(b"not an mcap file")
+    alone = {p: cli("check", str(p)) for p in (safe, unsafe, junk)}
+    assert [alone[p].exit_code for p in (safe, unsafe, junk)] == [0, 1, 2]
+    res = cli("check", "--json", str(safe), str(unsafe), str(junk))
+    assert res.exit_code == 2
+    out = json.loads(res.stdout)  # the whole of stdout is the one object
+    assert (out["verdict"], out["exit_code"]) == ("unjudged", 2)
+    logs = out["logs"]
+    assert [x["path"] for x in logs] == [str(safe), str(unsafe), str(junk)]
+    assert [x["verdict"] for x in logs] == ["pass", "fail", "unjudged"]
+    assert [x["exit_code"] for x in logs] == [0, 1, 2]
+    for x, p in zip(logs[:2], (safe, unsafe), strict=True):
+        assert x["line"] == alone[p].stdout.strip()  # the line `check` prints without --json
+    assert logs[2]["unjudgeable_reasons"] and logs[2]["min_h_m"] is None
+    assert logs[0]["min_h_m"] > 0 > logs[1]["min_h_m"]

@@ -114,6 +114,8 @@ def test_check_is_the_verdict_of_bas_acc_check(server, done_run, tmp_path_factor
     assert out.returncode == 0, out.stderr
     assert verdict["verdict"] == "pass" and verdict["unjudgeable_reasons"] == []
     assert verdict["line"] == out.stdout.strip().replace(str(path), "log.mcap")
+    as_json = json.loads(cli("check", "--json", str(path)).stdout)["logs"][0]
+    assert verdict == {**as_json, "path": "log.mcap", "line": verdict["line"]}
     assert xml.headers["content-type"].startswith("application/xml")
     suite = next(iter(JUnitXml.fromstring(xml.content)))
     cases = list(suite)
