@@ -179,7 +179,10 @@ def plugin_name(obj: object) -> str:
 def _exception_text(exc: BaseException) -> str:
     if isinstance(exc, SystemExit):
         return f"called sys.exit({exc.code!r})"
-    text = str(exc).strip()
+    try:  # a plugin's own exception may fail to print itself
+        text = str(exc).strip()
+    except Exception:  # noqa: BLE001 - still one line naming what was raised
+        text = "(its message could not be printed)"
     line = text.splitlines()[0] if text else ""
     return f"raised {type(exc).__name__}" + (f": {line}" if line else "")
 

@@ -62,6 +62,18 @@ CONTROLLERS = textwrap.dedent(
             return 1 / 0 if obs.t > AT else super().step(obs, dt)
 
 
+    class Unprintable(Exception):
+        def __str__(self):
+            raise RuntimeError("and cannot say why")
+
+
+    class RaisesUnprintable(PID):
+        def step(self, obs, dt):
+            if obs.t > AT:
+                raise Unprintable()
+            return super().step(obs, dt)
+
+
     class RaisesInit(PID):
         def __init__(self, **kw):
             raise ValueError("no gains for you")
@@ -245,6 +257,12 @@ FAILS = {
         ["--controller", f"{CTRL}:Raises"],
         f"controller '{CTRL}:Raises' step raised ZeroDivisionError: division by zero "
         f"at t={T_BAD} s",
+        True,
+    ),
+    "step raises what cannot print itself": (
+        ["--controller", f"{CTRL}:RaisesUnprintable"],
+        f"controller '{CTRL}:RaisesUnprintable' step raised Unprintable: (its message could "
+        f"not be printed) at t={T_BAD} s",
         True,
     ),
     "constructor raises": (

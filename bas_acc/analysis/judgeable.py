@@ -22,7 +22,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bas_acc.errors import ConfigError, LogError
-from bas_acc.log.topics import JUDGEABLE_END_REASONS, UNJUDGEABLE_END_REASONS
+from bas_acc.log.topics import (
+    EVENT_KINDS,
+    JUDGEABLE_END_REASONS,
+    UNJUDGEABLE_END_REASONS,
+    WORLD_END_REASONS,
+)
 
 __all__ = [
     "DEFAULT_TAU_D",
@@ -185,6 +190,8 @@ def unjudgeable_reasons(
         reasons.append(f"{len(ends)} end events")
     if ends:
         reasons += _end_reasons(ends[-1], last, duration, dt, of)
+        reasons += _world_end_reasons(ends[-1], config)
+    reasons += _event_kind_reasons(log.events)
     if dt is not None:
         tol = dt + _EPS
         if ego_t[0] > tol:
@@ -246,6 +253,36 @@ def unjudgeable_reasons(
                 f"(first at {_at(lead['t'][k])})"
             )
     return reasons
+
+
+def _event_kind_reasons(events: list[dict[str, Any]]) -> list[str]:
+    """An ``error`` event (the run failed, whatever its end says), or a kind never written."""
+    out = []
+    errors = [e for e in events if e.get("kind") == "error"]
+    if errors:
+        detail = errors[0].get("detail")
+        message = detail.get("message") if isinstance(detail, dict) else None
+        said = f": {message}" if isinstance(message, str) else ""
+        out.append(f"an error event at t={float(errors[0]['t']):.3f} s{said}")
+    foreign = [e for e in events if e.get("kind") not in EVENT_KINDS]
+    if foreign:
+        out.append(
+            f"{len(foreign)} event{'s' if len(foreign) > 1 else ''} of a kind bas_acc does not "
+            f"write (first: {foreign[0].get('kind')!r} at t={float(foreign[0]['t']):.3f} s)"
+        )
+    return out
+
+
+def _world_end_reasons(end: dict[str, Any], config: dict[str, Any] | None) -> list[str]:
+    """An end reason the run's own built-in world cannot write (arrived in the analytic world)."""
+    detail = end.get("detail")
+    reason = detail.get("reason") if isinstance(detail, dict) else None
+    world = config.get("world") if isinstance(config, dict) else None
+    possible = WORLD_END_REASONS.get(world) if isinstance(world, str) else None
+    always = {"duration", "collision", "barrier_state_diverged"}
+    if possible is None or reason not in JUDGEABLE_END_REASONS or reason in always | possible:
+        return []
+    return [f"end reason {reason!r} is not one the {world} world writes"]
 
 
 def _end_reasons(

@@ -39,6 +39,7 @@ __all__ = [
     "TRAFFIC_TOPIC",
     "TRAFFIC_HZ",
     "EVENT_KINDS",
+    "WORLD_END_REASONS",
     "JUDGEABLE_END_REASONS",
     "UNJUDGEABLE_END_REASONS",
     "RUN_METADATA",
@@ -72,6 +73,15 @@ JUDGEABLE_END_REASONS = frozenset(
     }  # stop_trigger: an OpenSCENARIO storyboard's end
 )
 UNJUDGEABLE_END_REASONS = frozenset({"non_finite_state", "interrupted", "error"})
+#: The judgeable end reasons each built-in world can write beyond ``duration``, ``collision``
+#: and ``barrier_state_diverged``: an analytic run has no route to arrive at nor a storyboard,
+#: so a log that says otherwise contradicts its own ``world`` (a plugin world: any reason).
+WORLD_END_REASONS = {
+    "analytic": frozenset(),
+    "openscenario": frozenset({"stop_trigger"}),
+    "sumo": frozenset({"ego_arrived", "lead_arrived"}),
+    "highway": frozenset({"ego_arrived", "lead_arrived"}),
+}
 
 
 class StepRecord(NamedTuple):

@@ -516,3 +516,35 @@ def test_random_edits_of_a_failing_log_never_pass(request, tmp_path_factory, bas
         assert code != 0, result.line()
 
     never_passes()
+
+
+def test_an_error_event_leaves_a_safe_log_unjudged(cli, pidb_short, tmp_path) -> None:
+    """A plugin's failure recorded in the log is evidence, whatever the end event says."""
+    said = "controller 'x:Y' step raised RuntimeError: boom at t=1.000 s"
+    copy = rewrite(pidb_short, tmp_path / "e.mcap",
+                   events=_event_at(1.0, "error", {"message": said}))  # fmt: skip
+    res = cli("check", copy)
+    assert res.exit_code == 2, res.output
+    assert f"an error event at t=1.000 s: {said}" in res.stdout
+
+
+@pytest.mark.parametrize("kind", ["VIOLATION", "violation ", "note"])
+def test_an_event_of_a_kind_bas_acc_never_writes_is_unjudged(cli, pidb_short, tmp_path, kind):
+    """A relabelled violation must not vanish from the evidence (a decimated log has only it)."""
+    copy = rewrite(pidb_short, tmp_path / "k.mcap",
+                   events=_event_at(1.0, kind, {"state": "start", "h": -0.04}))  # fmt: skip
+    res = cli("check", copy)
+    assert res.exit_code == 2, res.output
+    assert f"of a kind bas_acc does not write (first: {kind!r} at t=1.000 s)" in res.stdout
+
+
+@pytest.mark.parametrize("reason", ["ego_arrived", "lead_arrived", "stop_trigger"])
+def test_an_end_the_analytic_world_cannot_write_is_unjudged(cli, pidb_short, tmp_path, reason):
+    def end_by(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        return [e if e["kind"] != "end" else {**e, "detail": {**e["detail"], "reason": reason}}
+                for e in events]  # fmt: skip
+
+    copy = rewrite(pidb_short, tmp_path / "a.mcap", events=end_by)
+    res = cli("check", copy)
+    assert res.exit_code == 2, res.output
+    assert f"end reason {reason!r} is not one the analytic world writes" in res.stdout
