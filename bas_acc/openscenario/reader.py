@@ -295,24 +295,21 @@ class _Reader:
         path = self.base / str(self.attr(logic, "filepath"))
         if not path.is_file():
             raise ConfigError(f"{self.where(logic)} road file {path} does not exist")
-        from lxml import etree
-
+        road = _parse_xml(path, f"{self.where(logic)} road file")
         widths = {
             float(w.get("a", "nan"))
-            for w in etree.parse(str(path)).iter("width")
+            for w in road.iter("width")
             if w.getparent().get("type", "driving") == "driving"
         }
         widths = {w for w in widths if math.isfinite(w) and w > 0}
         return str(path), (max(widths) if widths else 3.5)
 
     def _catalog_entry(self, ref: Any, kinds: tuple[str, ...]) -> Any:
-        from lxml import etree
-
         catalog = str(self.attr(ref, "catalogName"))
         entry = str(self.attr(ref, "entryName"))
         for d in self.catalog_dirs.values():
             for f in sorted(d.glob("*.xosc")) if d.is_dir() else ():
-                cat = etree.parse(str(f)).getroot().find("Catalog")
+                cat = _parse_xml(f, f"{self.where(ref)} catalogue").getroot().find("Catalog")
                 if cat is None or cat.get("name") != catalog:
                     continue
                 for item in cat:
@@ -654,3 +651,14 @@ def read_scenario(path: str | Path, params: Mapping[str, str] | None = None) -> 
             f"scenario_file must be an OpenSCENARIO file, got scenario_file={str(path)!r}"
         )
     return _Reader(p.resolve(), dict(params or {})).read()
+
+
+def _parse_xml(path: Path, what: str) -> Any:
+    """The XML tree of a file the scenario names, or one line saying why it is not XML."""
+    from lxml import etree
+
+    try:
+        return etree.parse(str(path))
+    except (OSError, etree.XMLSyntaxError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{what} {path} is not an XML file: {first}") from None

@@ -158,3 +158,14 @@ def test_param_from_a_toml_table_may_be_a_number():
                              param={"Ego_InitSpeed_Ve0_kph": 30})  # fmt: skip
     assert cfg.world_option("param") == {"Ego_InitSpeed_Ve0_kph": "30"}
     assert cfg.v_desired == pytest.approx(30 / 3.6, rel=1e-15)  # the ego's Init speed
+
+
+def test_a_road_file_that_is_not_xml_is_one_line(cli, tmp_path):
+    bad = tmp_path / "bad.xodr"
+    bad.write_text("not xml")
+    res = cli("run", "--scenario-file", "alks:4.3.2", "--param", f"Road={bad}",
+              "--duration", "1", "--no-record")  # fmt: skip
+    assert res.exit_code == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr
+    assert f"road file {bad} is not an XML file: Start tag expected" in lines[0]
