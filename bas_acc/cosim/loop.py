@@ -355,8 +355,12 @@ def simulate(
             doing = C_STEP
             cmd = controller.step(obs, dt)
             doing = None
-            if cmd.__class__ is not Command and not isinstance(cmd, Command):
-                raise failure(controller, "step", f"returned {_what(cmd)}, expected a Command", t)
+            if cmd.__class__ is not Command:
+                if not isinstance(cmd, Command):
+                    raise failure(
+                        controller, "step", f"returned {_what(cmd)}, expected a Command", t
+                    )
+                cmd = Command._make(tuple.__iter__(cmd))  # its values, not a subclass's code
             u = cmd.u + d[0]
             lead = snap.lead
             D = snap.D
