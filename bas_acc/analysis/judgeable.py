@@ -189,8 +189,8 @@ def unjudgeable_reasons(
     if len(ends) > 1:
         reasons.append(f"{len(ends)} end events")
     if ends:
-        reasons += _end_reasons(ends[-1], last, duration, dt, of)
-        reasons += _world_end_reasons(ends[-1], config)
+        world = config.get("world") if isinstance(config, dict) else None
+        reasons += _end_reasons(ends[-1], last, duration, dt, of, world)
     reasons += _event_kind_reasons(log.events)
     if dt is not None:
         tol = dt + _EPS
@@ -273,21 +273,19 @@ def _event_kind_reasons(events: list[dict[str, Any]]) -> list[str]:
     return out
 
 
-def _world_end_reasons(end: dict[str, Any], config: dict[str, Any] | None) -> list[str]:
-    """An end reason the run's own built-in world cannot write (arrived in the analytic world)."""
-    detail = end.get("detail")
-    reason = detail.get("reason") if isinstance(detail, dict) else None
-    world = config.get("world") if isinstance(config, dict) else None
-    possible = WORLD_END_REASONS.get(world) if isinstance(world, str) else None
-    always = {"duration", "collision", "barrier_state_diverged"}
-    if possible is None or reason not in JUDGEABLE_END_REASONS or reason in always | possible:
-        return []
-    return [f"end reason {reason!r} is not one the {world} world writes"]
-
-
 def _end_reasons(
-    end: dict[str, Any], last: float, duration: float | None, dt: float | None, of: str
+    end: dict[str, Any],
+    last: float,
+    duration: float | None,
+    dt: float | None,
+    of: str,
+    world: Any = None,
 ) -> list[str]:
+    """Why the ``end`` event disagrees with the run: its reason, time, and ``world``'s reasons.
+
+    A built-in world (:data:`~bas_acc.log.topics.WORLD_END_REASONS`) writes only its own
+    reasons beyond duration, collision and a diverged barrier state (a plugin world: any).
+    """
     detail = end.get("detail")
     reason = detail.get("reason") if isinstance(detail, dict) else None
     t_end = float(end["t"])
@@ -297,10 +295,14 @@ def _end_reasons(
         return [f"the run ended early ({reason}) at t={t_end:.3f} s{of}"]
     if reason not in JUDGEABLE_END_REASONS:
         return [f"end reason {reason!r} is not one bas_acc writes"]
-    if duration is None or dt is None:
-        return []
-    tol = dt + _EPS
     out = []
+    possible = WORLD_END_REASONS.get(world) if isinstance(world, str) else None
+    always = {"duration", "collision", "barrier_state_diverged"}
+    if possible is not None and reason not in always | possible:
+        out.append(f"end reason {reason!r} is not one the {world} world writes")
+    if duration is None or dt is None:
+        return out
+    tol = dt + _EPS
     if abs(t_end - last) > tol:
         out.append(f"the end event is at t={t_end:.3f} s, the steps end at t={last:.3f} s")
     if reason == "duration" and abs(last - duration) > tol:

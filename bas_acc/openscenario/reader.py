@@ -75,14 +75,9 @@ class _Reader:
     """One file's walk: parameters in, model out, every element accounted for."""
 
     def __init__(self, path: Path, overrides: Mapping[str, str]) -> None:
-        from lxml import etree
-
         self.path = path
         self.base = path.parent
-        try:
-            self.tree = etree.parse(str(path))
-        except (OSError, etree.XMLSyntaxError) as exc:
-            raise ConfigError(f"scenario_file {path} cannot be read: {exc}") from None
+        self.tree = _parse_xml(path, "scenario_file")
         self.root = self.tree.getroot()
         if self.root.tag != "OpenSCENARIO":
             raise ConfigError(f"{path}: not an OpenSCENARIO file (root <{self.root.tag}>)")
@@ -654,11 +649,13 @@ def read_scenario(path: str | Path, params: Mapping[str, str] | None = None) -> 
 
 
 def _parse_xml(path: Path, what: str) -> Any:
-    """The XML tree of a file the scenario names, or one line saying why it is not XML."""
+    """The XML tree of ``path`` (``what`` names it), or one line saying why it has none."""
     from lxml import etree
 
     try:
         return etree.parse(str(path))
-    except (OSError, etree.XMLSyntaxError) as exc:
+    except OSError as exc:
+        raise ConfigError(f"{what} {path} cannot be read: {exc}") from None
+    except etree.XMLSyntaxError as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ConfigError(f"{what} {path} is not an XML file: {first}") from None
